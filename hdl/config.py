@@ -1,0 +1,196 @@
+"""The one frozen configuration shared by the numpy model and the gateware.
+
+Every parameter of the pipeline (DESIGN.md §1–2) lives here, is validated when the object is made,
+and is read by both `trinocular.sim.model` and the `trinocular.hdl` components, so that the two
+cannot drift apart.
+"""
+
+from dataclasses import asdict, dataclass, fields, replace
+
+__all__ = ["StereoConfig", "MAX_SIZE"]
+
+#: Largest frame side the address counters are sized for.
+MAX_SIZE = 4096
+
+
+def _check_int(name, value, lo, hi=None):
+    if isinstance(value, bool) or not isinstance(value, int) or value < lo or (
+            hi is not None and value > hi):
+        span = f"an integer from {lo} to {hi}" if hi is not None else (
+            "a positive integer" if lo == 1 else f"an integer of at least {lo}")
+        raise TypeError(f"{name} must be {span}, not {value!r}")
+
+
+def _check_float(name, value):
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0 or (
+            value == float("inf")):
+        raise TypeError(f"{name} must be a positive number, not {value!r}")
+
+
+@dataclass(frozen=True)
+class StereoConfig:
+    """Parameters of the trinocular stereo pipeline.
+
+    Parameters
+    ----------
+    width, height : int
+        Frame size in pixels (8-bit gray). Default 256 × 256, the paper's feature image size.
+    max_disparity : int
+        Largest disparity searched, ``Dmax``; disparities ``0 … Dmax`` are matched (§4.3,
+        default 96). Must be below ``width / 2`` so that every disparity has a valid column.
+    lanes : int
+        Image rows matched in parallel per polarity: the paper's 8 gates each for positive and
+        negative edges (§4.3, default 8). ``height`` must be a multiple of it.
+    parallel_disparities : int
+        Disparities matched in parallel by the matcher (default 1, the paper's 16 gates);
+        ``2 · lanes · parallel_disparities`` AND3 gates in all.
+    gradient_threshold : int
+        Thinning threshold ``T`` on the 7-bit gradient magnitude (§4.2 condition 1): an edge
+        needs ``|g| > T``. From 0 to 62.
+    dark_level : int
+        Level of the 7-bit column sums (``Ls >> 3``, ``Rs >> 3``, about half a pixel value)
+        below which *both* sums count as dark, and the PROM uses Sobel instead of Sobel-Ratio
+        (§4.2: Sobel-Ratio "does not work well in dark regions"). From 1 to 127.
+    ratio_scale : int
+        Scaling of the PROM output: Sobel-Ratio gives ``ratio_scale · (max/min − 1)``, Sobel
+        gives ``ratio_scale · |Rs − Ls| / dark_level`` (7-bit units), both saturating at 63.
+    segment_min_pixels : int
+        Edge pixels needed in a five-pixel vertical segment for the centre pixel to survive the
+        segment filter (§4.1: "four or five pixels"; default 4). 1 disables the filter.
+    histogram_window : int
+        Half-width ``w`` of the window the distance histogram is self-convolved with (§4.1: "for
+        example one shift distance"; default 1).
+    histogram_threshold : int
+        A peak of the windowed histogram must hold more than this many pixels to be an object
+        (§4.1, figure 2).
+    min_disparity : int
+        Smallest disparity the peak search considers; below it objects are "beyond range".
+    roi : tuple of 4 int, or None
+        Region of interest ``(x0, y0, x1, y1)``, half-open, of the pixels the histogram counts;
+        ``None`` counts the whole frame.
+    lane_half_width_m : float or None
+        Lateral gate of the histogram (beyond the paper): a matched pixel at column ``x`` and
+        disparity ``d`` lies ``X = (x − cx) · B / d`` metres beside the centre camera's axis,
+        and is counted only if ``|X| <= lane_half_width_m``. Poles, guard rails and vehicles in
+        the next lanes then make no peak. ``None`` disables the gate.
+    baseline_m : float
+        Distance between the centre camera and each side camera, metres (§4.1: 30 cm).
+    focal_px : float
+        Focal length in pixels; ``Z = focal_px · baseline_m / d``.
+
+    Raises
+    ------
+    TypeError
+        A parameter of the wrong type or out of its range.
+    ValueError
+        Parameters that are inconsistent with each other.
+    """
+
+    width: int = 256
+    height: int = 256
+    max_disparity: int = 96
+    lanes: int = 8
+    parallel_disparities: int = 1
+    gradient_threshold: int = 6
+    dark_level: int = 8
+    ratio_scale: int = 32
+    segment_min_pixels: int = 4
+    histogram_window: int = 1
+    histogram_threshold: int = 12
+    min_disparity: int = 2
+    roi: tuple[int, int, int, int] | None = None
+    lane_half_width_m: float | None = 1.5
+    baseline_m: float = 0.30
+    focal_px: float = 640.0
+
+    def __post_init__(self):
+        _check_int("width", self.width, 8, MAX_SIZE)
+        _check_int("height", self.height, 5, MAX_SIZE)
+        _check_int("max_disparity", self.max_disparity, 0, 255)
+        _check_int("lanes", self.lanes, 1, 64)
+        _check_int("parallel_disparities", self.parallel_disparities, 1, 256)
+        _check_int("gradient_threshold", self.gradient_threshold, 0, 62)
+        _check_int("dark_level", self.dark_level, 1, 127)
+        _check_int("ratio_scale", self.ratio_scale, 1, 1024)
+        _check_int("segment_min_pixels", self.segment_min_pixels, 1, 5)
+        _check_int("histogram_window", self.histogram_window, 0, 16)
+        _check_int("histogram_threshold", self.histogram_threshold, 0, MAX_SIZE * MAX_SIZE)
+        _check_int("min_disparity", self.min_disparity, 0, 255)
+        _check_float("baseline_m", self.baseline_m)
+        _check_float("focal_px", self.focal_px)
+        if self.lane_half_width_m is not None:
+            _check_float("lane_half_width_m", self.lane_half_width_m)
+
+        if 2 * self.max_disparity >= self.width:
+            raise ValueError(
+                f"max_disparity must be below width/2 "
+                f"(got {self.max_disparity} for width {self.width})")
+        if self.height % self.lanes:
+            raise ValueError(
+                f"height must be a multiple of lanes "
+                f"(got height {self.height}, lanes {self.lanes})")
+        if self.parallel_disparities > self.max_disparity + 1:
+            raise ValueError(
+                f"parallel_disparities must not exceed the {self.max_disparity + 1} disparities "
+                f"searched (got {self.parallel_disparities})")
+        if self.min_disparity > self.max_disparity:
+            raise ValueError(
+                f"min_disparity must not exceed max_disparity "
+                f"(got {self.min_disparity} > {self.max_disparity})")
+        if self.roi is not None:
+            roi = self.roi
+            if (not isinstance(roi, tuple) or len(roi) != 4 or
+                    any(isinstance(v, bool) or not isinstance(v, int) for v in roi)):
+                raise TypeError(f"roi must be None or a tuple (x0, y0, x1, y1) of 4 integers, "
+                                f"not {roi!r}")
+            x0, y0, x1, y1 = roi
+            if not (0 <= x0 < x1 <= self.width and 0 <= y0 < y1 <= self.height):
+                raise ValueError(
+                    f"roi must satisfy 0 <= x0 < x1 <= width and 0 <= y0 < y1 <= height "
+                    f"(got {roi} for a {self.width}x{self.height} frame)")
+
+    # --- derived quantities -------------------------------------------------------------------
+
+    @property
+    def disparities(self):
+        """Number of disparities searched, ``Dmax + 1``."""
+        return self.max_disparity + 1
+
+    @property
+    def roi_box(self):
+        """The region of interest as ``(x0, y0, x1, y1)``, the whole frame when ``roi`` is None."""
+        return self.roi if self.roi is not None else (0, 0, self.width, self.height)
+
+    @property
+    def distance_scale_m(self):
+        """``f · B`` in metres·pixels: the distance of an object at disparity 1."""
+        return self.focal_px * self.baseline_m
+
+    def distance_m(self, disparity):
+        """Distance in metres for a disparity, ``None`` for disparity 0 ("beyond range")."""
+        return None if disparity <= 0 else self.distance_scale_m / disparity
+
+    # --- conversions ------------------------------------------------------------------------
+
+    def replace(self, **changes):
+        """A copy with some fields changed, validated again."""
+        return replace(self, **changes)
+
+    def to_dict(self):
+        """Plain JSON-able dictionary of every field."""
+        d = asdict(self)
+        if d["roi"] is not None:
+            d["roi"] = list(d["roi"])
+        return d
+
+    @classmethod
+    def from_dict(cls, data):
+        """Inverse of :meth:`to_dict`; unknown keys are an error."""
+        names = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - names)
+        if unknown:
+            raise ValueError(f"Unknown configuration field(s): {', '.join(unknown)}")
+        data = dict(data)
+        if data.get("roi") is not None:
+            data["roi"] = tuple(data["roi"])
+        return cls(**data)
