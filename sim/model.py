@@ -1,0 +1,310 @@
+"""The bit-exact numpy model of the trinocular pipeline: the executable specification.
+
+Each function is one stage of figure 1 of Masaki & Gupta (1994) as DESIGN.md §1 states it, and
+cites the paper's section for its rule. The gateware in `trinocular.hdl` must produce the same
+maps bit for bit; when a rule changes, it changes here, in the gateware and in the tests at once.
+
+Conventions: images are ``I[y, x]``, ``uint8``, row 0 at the top. A scene point at column ``x``
+of the centre image is at ``x − d`` in the right image and ``x + d`` in the left one.
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..hdl.config import StereoConfig
+from ..hdl.tables import distance_table, gradient_table, lateral_limit_table, prom_address
+
+__all__ = [
+    "column_sums", "gradient", "thin", "segment_filter", "features", "widen", "match",
+    "histogram", "window_histogram", "nearest_peak", "PeakResult", "ModelResult", "run_model",
+    "NO_MATCH", "CAMERAS",
+]
+
+#: Disparity-map value of a pixel without a match.
+NO_MATCH = -1
+#: Camera names, in the order the pipeline takes them.
+CAMERAS = ("left", "center", "right")
+
+
+# --- §4.2 feature extraction ---------------------------------------------------------------------
+
+def column_sums(image):
+    """The two column sums of the 3 × 3 window around every pixel (§4.2).
+
+    Returns ``(Ls, Rs)``, ``Ls = NW + 2W + SW`` and ``Rs = NE + 2E + SE`` as ``int32`` arrays
+    of the image's shape, 0 on the border rows and columns where the window does not fit.
+    """
+    img = image.astype(np.int32)
+    h, w = img.shape
+    vertical = np.zeros_like(img)
+    vertical[1:-1] = img[:-2] + 2 * img[1:-1] + img[2:]
+    left = np.zeros_like(img)
+    right = np.zeros_like(img)
+    left[1:-1, 1:-1] = vertical[1:-1, :-2]
+    right[1:-1, 1:-1] = vertical[1:-1, 2:]
+    return left, right
+
+
+def gradient(image, config, table=None):
+    """Signed 7-bit Sobel-Ratio gradient through the 16K × 7 PROM (§4.2), ``int8``.
+
+    The upper 7 bits of each column sum address ``table`` (default
+    :func:`~trinocular.hdl.tables.gradient_table` of ``config``). Border pixels (first and last
+    row and column) have gradient 0.
+    """
+    if table is None:
+        table = gradient_table(config)
+    left, right = column_sums(image)
+    g = table[prom_address(left, right)]
+    g[0, :] = g[-1, :] = 0
+    g[:, 0] = g[:, -1] = 0
+    return g
+
+
+def thin(grad, config):
+    """Thinning and thresholding with three comparators per pixel (§4.2 conditions 1 and 2).
+
+    A pixel is a positive edge when ``g > T`` and ``g`` is a horizontal local maximum; a
+    negative edge when ``−g > T`` and ``−g`` is one. Tie rule: the pixel must be *at least* its
+    left neighbour and *strictly above* its right neighbour, so a plateau of equal values gives
+    exactly one edge, at its right end. Outside the image the gradient counts as 0 (never
+    reached: border pixels have gradient 0 and so are never edges).
+
+    Returns ``(positive, negative)`` boolean maps.
+    """
+    g = grad.astype(np.int16)
+    t = config.gradient_threshold
+    pad = np.pad(g, ((0, 0), (1, 1)))
+    left, centre, right = pad[:, :-2], g, pad[:, 2:]
+    positive = (centre > t) & (centre >= left) & (centre > right)
+    negative = (-centre > t) & (-centre >= -left) & (-centre > -right)
+    return positive, negative
+
+
+def _dilate_row(e):
+    """Horizontal 3-pixel OR: ``out(y, x) = e(y, x−1) | e(y, x) | e(y, x+1)``, 0 outside."""
+    pad = np.pad(e, ((0, 0), (1, 1)))
+    return pad[:, :-2] | pad[:, 1:-1] | pad[:, 2:]
+
+
+def segment_filter(edges, config):
+    """The vertical segment filter (§4.2, window block and AND/OR logic tree).
+
+    ``E(y, x)`` survives iff it is an edge and some path ``(a1, a2, b1, b2) ∈ {−1, 0, 1}⁴`` has
+    ``E(y−1, x+a1) + E(y−2, x+a1+a2) + E(y+1, x+b1) + E(y+2, x+b1+b2) ≥ segment_min_pixels − 1``
+    (the paper's 81 paths; 45° connections count as vertical; pixels outside the image count 0).
+
+    The upward and downward halves of a path are independent, so the best path is the best
+    upward pair plus the best downward pair, and ``E(y−2, x+a1+a2)`` maximised over ``a2`` is the
+    horizontal dilation of row ``y−2`` at ``x+a1``.
+    """
+    e = np.pad(edges.astype(np.uint8), ((2, 2), (1, 1)))  # rows y±2, columns x±1 stay in range
+    dilated = _dilate_row(e)
+    h, w = edges.shape
+    rows = slice(2, 2 + h)
+
+    def best_pair(near_row, far_row):
+        return np.maximum.reduce([
+            e[near_row, 1 + a:1 + a + w] + dilated[far_row, 1 + a:1 + a + w] for a in (-1, 0, 1)
+        ])
+
+    up = best_pair(slice(1, 1 + h), slice(0, h))
+    down = best_pair(slice(3, 3 + h), slice(4, 4 + h))
+    return (e[rows, 1:1 + w] == 1) & (up + down >= config.segment_min_pixels - 1)
+
+
+def features(image, config, table=None):
+    """One camera's feature extraction (figure 3): gradient, thinned edges, segments.
+
+    Returns a dictionary with ``gradient`` (int8), ``edges_pos``/``edges_neg`` and
+    ``segments_pos``/``segments_neg`` (bool).
+    """
+    g = gradient(image, config, table)
+    pos, neg = thin(g, config)
+    return {
+        "gradient": g,
+        "edges_pos": pos,
+        "edges_neg": neg,
+        "segments_pos": segment_filter(pos, config),
+        "segments_neg": segment_filter(neg, config),
+    }
+
+
+# --- §4.3 stereo matching ------------------------------------------------------------------------
+
+def widen(edges):
+    """Centre-image edges widened to three pixels (§4.1): ``C'(y,x) = C(y,x−1)|C(y,x)|C(y,x+1)``.
+
+    "Since the correlation peak of binary edge correlation is very sharp, the edge width of the
+    center image was extended to three pixels while the right and left images have one-pixel-wide
+    edges."
+    """
+    return _dilate_row(edges.astype(bool))
+
+
+def match(right, center, left, config):
+    """Dual matching with three-input AND gates (§4.3), for ``d = 0 … Dmax``.
+
+    ``right``, ``center`` and ``left`` are ``(positive, negative)`` pairs of segment maps. For
+    every disparity ``d`` and column ``d ≤ x ≤ W−1−d``::
+
+        hit_d(y, x) = OR over polarity of  R(y, x−d) & C'(y, x) & L(y, x+d)
+
+    Returns ``(disparity, multi)``: ``disparity`` (int16) is the **largest** ``d`` that hit
+    ("pixels which have matches at multiple disparity values are calibrated at the nearest
+    distance values based on safety considerations"), :data:`NO_MATCH` where none did;
+    ``multi`` (bool) flags pixels where more than one ``d`` hit (the M map). Neither depends on
+    the order in which disparities are visited.
+    """
+    # Pack the two polarities into bits 0 and 1 so that one AND serves both (a hit is any bit).
+    def packed(pair):
+        pos, neg = pair
+        return pos.astype(np.uint8) | (neg.astype(np.uint8) << 1)
+
+    r, l = packed(right), packed(left)
+    c = packed((widen(center[0]), widen(center[1])))
+    h, w = c.shape
+    best = np.full((h, w), NO_MATCH, dtype=np.int16)
+    hits = np.zeros((h, w), dtype=np.uint16)
+    for d in range(config.max_disparity + 1):
+        cols = slice(d, w - d)
+        hit = (r[:, :w - 2 * d] & c[:, cols] & l[:, 2 * d:]) != 0
+        hits[:, cols] += hit
+        # Ascending d: a later hit is a larger disparity, so it overwrites (§4.3: keep nearest).
+        np.copyto(best[:, cols], np.int16(d), where=hit)
+    multi = hits > 1
+    return best, multi
+
+
+# --- §4.1 post filtering -------------------------------------------------------------------------
+
+def histogram(disparity, config):
+    """``H[d]``: matched pixels of disparity ``d`` inside the region of interest (§4.1).
+
+    A pixel counts if it has a match, lies inside ``config.roi`` and passes the lateral gate
+    (:func:`~trinocular.hdl.tables.lateral_limit_table`): ``|2x − (W−1)| <= limit[d]``.
+    """
+    x0, y0, x1, y1 = config.roi_box
+    region = disparity[y0:y1, x0:x1]
+    offset = np.abs(2 * np.arange(x0, x1) - (config.width - 1))[np.newaxis, :]
+    limit = lateral_limit_table(config)
+    counted = (region != NO_MATCH) & (offset <= limit[np.maximum(region, 0)])
+    return np.bincount(region[counted].ravel(), minlength=config.disparities).astype(np.int64)
+
+
+def window_histogram(hist, config):
+    """Self-convolution with a ±w window (§4.1): ``Hw[d] = Σ H[d−w … d+w]``, clipped at the ends.
+
+    "The histogram is then self-convoluted with a window for some distance, for example one shift
+    distance, so that the new histogram represents the number of pixels which belong to each
+    distance range that overlaps with each other."
+    """
+    w = config.histogram_window
+    cumulative = np.concatenate([[0], np.cumsum(hist)])
+    d = np.arange(len(hist))
+    lo = np.maximum(d - w, 0)
+    hi = np.minimum(d + w, len(hist) - 1)
+    return cumulative[hi + 1] - cumulative[lo]
+
+
+@dataclass(frozen=True)
+class PeakResult:
+    """Outcome of the nearest-peak rule.
+
+    ``disparity`` is the chosen ``d`` (0 when nothing is found), ``found`` says whether there is
+    one, ``peak_count`` is ``Hw[d]`` (0 when nothing is found).
+    """
+
+    disparity: int
+    found: bool
+    peak_count: int
+
+
+def nearest_peak(hist, windowed, config):
+    """The nearest object: the largest-d peak of ``Hw`` above the threshold (§4.1, figure 2).
+
+    1. *Detection.* Each bin is ranked by the pair ``key(d) = (Hw[d], H[d])``, compared
+       lexicographically (the windowed count first, the bin's own count to break its ties).
+       Scanning ``d`` from ``Dmax`` down to ``min_disparity``, the first ``d*`` with
+       ``Hw[d*] > histogram_threshold``, ``key(d*) > key(d*+1)`` and ``key(d*) >= key(d*−1)``
+       is the nearest peak; bins outside ``0 … Dmax`` have key ``(0, 0)``. Remaining ties go to
+       the nearest bin, the safe side.
+    2. *Location.* The reported disparity is the bin of the largest ``H`` inside the peak's
+       window ``d*−w … d*+w`` (within ``min_disparity … Dmax``), ties to the nearest bin.
+
+    Why step 2: ``Hw`` is a sum, so its maximum leans towards whichever side of the object holds
+    more stray matches (``H = 9, 17, 164`` at ``d = 17, 18, 19`` puts the largest ``Hw`` at 18),
+    while the object itself is the bin its pixels fall in. ``peak_count`` is ``Hw[d*]``, the
+    evidence the threshold was applied to. Lane markings and other objects spread over many
+    distances stay below the threshold and make no peak. In hardware ``key`` is one comparison
+    of the concatenated word ``{Hw, H}``.
+    """
+    hist = np.asarray(hist, dtype=np.int64)
+    hw = np.asarray(windowed, dtype=np.int64)
+    key = list(zip(np.concatenate([[0], hw, [0]]).tolist(),
+                   np.concatenate([[0], hist, [0]]).tolist()))
+    w = config.histogram_window
+    for d in range(config.max_disparity, config.min_disparity - 1, -1):
+        here = key[d + 1]
+        if here[0] > config.histogram_threshold and here > key[d + 2] and here >= key[d]:
+            window = range(min(d + w, config.max_disparity),
+                           max(d - w, config.min_disparity) - 1, -1)
+            best = max(window, key=lambda k: hist[k])  # first of equals: the nearest
+            return PeakResult(best, True, here[0])
+    return PeakResult(0, False, 0)
+
+
+# --- the whole pipeline --------------------------------------------------------------------------
+
+@dataclass
+class ModelResult:
+    """Every map and figure of one triplet through the model.
+
+    ``maps`` holds ``gradient_{cam}`` (int8), ``edges_{cam}_{pos,neg}``,
+    ``segments_{cam}_{pos,neg}`` (bool), ``disparity`` (int16, −1 where no match), ``multi``
+    (bool), ``histogram`` and ``windowed_histogram`` (int64).
+    """
+
+    config: StereoConfig
+    maps: dict = field(default_factory=dict)
+    peak: PeakResult = PeakResult(0, False, 0)
+
+    @property
+    def distance_m(self):
+        """Distance of the nearest object, metres (``f · B / d``), ``None`` if nothing found."""
+        return self.config.distance_m(self.peak.disparity) if self.peak.found else None
+
+    @property
+    def distance_cm(self):
+        """The gateware's distance-table value for the peak, centimetres (0 if nothing found)."""
+        return int(distance_table(self.config)[self.peak.disparity]) if self.peak.found else 0
+
+
+def run_model(config, left, center, right, table=None):
+    """Run a triplet of ``uint8`` images through every stage of the model.
+
+    ``table`` replaces the gradient PROM contents (for ablations such as plain Sobel).
+    """
+    for name, image in zip(CAMERAS, (left, center, right)):
+        if image.shape != (config.height, config.width):
+            raise ValueError(f"{name} image is {image.shape[1]}x{image.shape[0]}, the "
+                             f"configuration is {config.width}x{config.height}")
+    if table is None:
+        table = gradient_table(config)
+    maps = {}
+    segments = {}
+    for name, image in zip(CAMERAS, (left, center, right)):
+        f = features(image, config, table)
+        for key, value in f.items():
+            if key == "gradient":
+                maps[f"gradient_{name}"] = value
+            else:
+                stage, polarity = key.split("_")
+                maps[f"{stage}_{name}_{polarity}"] = value
+        segments[name] = (f["segments_pos"], f["segments_neg"])
+    disparity, multi = match(segments["right"], segments["center"], segments["left"], config)
+    hist = histogram(disparity, config)
+    windowed = window_histogram(hist, config)
+    maps.update(disparity=disparity, multi=multi, histogram=hist, windowed_histogram=windowed)
+    return ModelResult(config, maps, nearest_peak(hist, windowed, config))

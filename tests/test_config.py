@@ -1,0 +1,74 @@
+"""StereoConfig: defaults, one test per validation check (pinning the message), round trips."""
+
+import dataclasses
+import re
+
+import pytest
+
+from trinocular.hdl.config import StereoConfig
+
+
+def test_defaults_are_the_papers():
+    cfg = StereoConfig()
+    assert (cfg.width, cfg.height, cfg.max_disparity, cfg.lanes) == (256, 256, 96, 8)
+    assert cfg.baseline_m == 0.30 and cfg.focal_px == 640.0
+    assert cfg.distance_m(96) == pytest.approx(2.0) and cfg.distance_m(4) == pytest.approx(48.0)
+    assert cfg.disparities == 97 and cfg.roi_box == (0, 0, 256, 256)
+
+
+def test_frozen():
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        StereoConfig().width = 3
+
+
+@pytest.mark.parametrize("field, value, message", [
+    ("width", 4, "width must be an integer from 8 to 4096, not 4"),
+    ("width", 32.0, "width must be an integer from 8 to 4096, not 32.0"),
+    ("height", 4, "height must be an integer from 5 to 4096, not 4"),
+    ("max_disparity", -1, "max_disparity must be an integer from 0 to 255, not -1"),
+    ("lanes", 0, "lanes must be an integer from 1 to 64, not 0"),
+    ("lanes", True, "lanes must be an integer from 1 to 64, not True"),
+    ("parallel_disparities", 0, "parallel_disparities must be an integer from 1 to 256, not 0"),
+    ("gradient_threshold", 63, "gradient_threshold must be an integer from 0 to 62, not 63"),
+    ("dark_level", 0, "dark_level must be an integer from 1 to 127, not 0"),
+    ("ratio_scale", 0, "ratio_scale must be an integer from 1 to 1024, not 0"),
+    ("segment_min_pixels", 6, "segment_min_pixels must be an integer from 1 to 5, not 6"),
+    ("histogram_window", -1, "histogram_window must be an integer from 0 to 16, not -1"),
+    ("histogram_threshold", "5",
+     "histogram_threshold must be an integer from 0 to 16777216, not '5'"),
+    ("min_disparity", -2, "min_disparity must be an integer from 0 to 255, not -2"),
+    ("baseline_m", 0, "baseline_m must be a positive number, not 0"),
+    ("focal_px", float("inf"), "focal_px must be a positive number, not inf"),
+    ("lane_half_width_m", -1.0, "lane_half_width_m must be a positive number, not -1.0"),
+    ("roi", (0, 0, 10), "roi must be None or a tuple (x0, y0, x1, y1) of 4 integers, "
+                        "not (0, 0, 10)"),
+])
+def test_type_and_range_checks(field, value, message):
+    with pytest.raises(TypeError, match=f"^{re.escape(message)}$"):
+        StereoConfig(**{field: value})
+
+
+@pytest.mark.parametrize("changes, message", [
+    (dict(width=32), "max_disparity must be below width/2 (got 96 for width 32)"),
+    (dict(height=250), "height must be a multiple of lanes (got height 250, lanes 8)"),
+    (dict(max_disparity=3, width=32, parallel_disparities=5),
+     "parallel_disparities must not exceed the 4 disparities searched (got 5)"),
+    (dict(min_disparity=97), "min_disparity must not exceed max_disparity (got 97 > 96)"),
+    (dict(roi=(0, 0, 257, 10)), "roi must satisfy 0 <= x0 < x1 <= width and 0 <= y0 < y1 <= "
+                                "height (got (0, 0, 257, 10) for a 256x256 frame)"),
+])
+def test_consistency_checks(changes, message):
+    with pytest.raises(ValueError, match=f"^{re.escape(message)}$"):
+        StereoConfig(**changes)
+
+
+def test_replace_validates_again():
+    with pytest.raises(ValueError, match="below width/2"):
+        StereoConfig().replace(width=64)
+
+
+def test_dict_round_trip():
+    cfg = StereoConfig(width=64, height=32, max_disparity=12, roi=(4, 2, 60, 30))
+    assert StereoConfig.from_dict(cfg.to_dict()) == cfg
+    with pytest.raises(ValueError, match="Unknown configuration field"):
+        StereoConfig.from_dict({"bogus": 1})
