@@ -1,0 +1,1 @@
+"""Software side of trinocular: the numpy model, scenes, simulation drivers and the CLI."""

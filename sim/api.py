@@ -1,0 +1,118 @@
+"""The small Python API the command line is a thin layer over.
+
+Typical use::
+
+    from trinocular.sim import api
+
+    left, center, right = api.load_triplet("left.png", "center.png", "right.png")
+    config = api.config_for(center, max_disparity=48)
+    result = api.run(config, left, center, right, backend="numpy")
+    print(result.distance_m, result.maps["disparity"].shape)
+    result.save("out/", center)
+"""
+
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from ..hdl.config import StereoConfig
+from . import backends
+from .result import MAP_DTYPES, InputError, StereoResult
+
+__all__ = [
+    "InputError", "load_image", "load_triplet", "config_for", "run", "StereoResult",
+    "MAP_DTYPES",
+]
+
+def _note(message):
+    print(f"trinocular: note: {message}", file=sys.stderr)
+
+
+def load_image(path, *, notes=_note):
+    """Read an 8-bit gray image; colour images are converted with the luma weights.
+
+    ``0.299 R + 0.587 G + 0.114 B`` (ITU-R BT.601, OpenCV's ``COLOR_BGR2GRAY``); ``notes`` is
+    called with a message when that happens.
+
+    Raises
+    ------
+    InputError
+        Missing, unreadable or empty file, a directory, a file that is not an image, an image
+        that is not 8 bits per channel.
+    """
+    path = Path(path)
+    if path.is_dir():
+        raise InputError(f"{path}: is a directory, not an image file")
+    try:
+        data = path.read_bytes()
+    except FileNotFoundError:
+        raise InputError(f"{path}: no such file") from None
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    if not data:
+        raise InputError(f"{path}: empty file")
+    # OpenCV logs decoder errors itself; the one-line InputError below says it instead.
+    cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)
+    image = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED)
+    if image is None or image.size == 0:
+        raise InputError(f"{path}: not an image OpenCV can read (or a truncated one)")
+    if image.dtype != np.uint8:
+        bits = image.dtype.itemsize * 8
+        raise InputError(f"{path}: {bits}-bit image; trinocular takes 8-bit images "
+                         f"(convert it, e.g. with OpenCV: (img >> 8).astype(np.uint8))")
+    if image.ndim == 3:
+        channels = image.shape[2]
+        if channels == 1:
+            image = image[:, :, 0]
+        else:
+            code = cv2.COLOR_BGRA2GRAY if channels == 4 else cv2.COLOR_BGR2GRAY
+            image = cv2.cvtColor(image, code)
+            notes(f"{path}: colour image converted to gray (0.299 R + 0.587 G + 0.114 B)")
+    return np.ascontiguousarray(image)
+
+
+def load_triplet(left, center, right, *, notes=_note):
+    """Read the left, centre and right images; they must have the same size."""
+    images = tuple(load_image(p, notes=notes) for p in (left, center, right))
+    shapes = {img.shape for img in images}
+    if len(shapes) != 1:
+        sizes = ", ".join(f"{name} {img.shape[1]}x{img.shape[0]}"
+                          for name, img in zip(("left", "center", "right"), images))
+        raise InputError(f"the three images differ in size ({sizes})")
+    return images
+
+
+def config_for(image, **overrides):
+    """A configuration sized for ``image`` (height × width), with other fields overridden.
+
+    Raises
+    ------
+    InputError
+        ``width``/``height`` overrides that disagree with the image, or any invalid parameter
+        (the configuration's own message, e.g. an image too small for ``max_disparity``).
+    """
+    height, width = image.shape[:2]
+    for name, actual in (("width", width), ("height", height)):
+        given = overrides.pop(name, None)
+        if given is not None and given != actual:
+            raise InputError(f"--{name} {given} does not match the images' {name} {actual}")
+    try:
+        return StereoConfig(width=width, height=height, **overrides)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"{exc} (images are {width}x{height})") from None
+
+
+def run(config, left, center, right, backend="numpy", **options):
+    """Run a triplet through a backend (see :data:`trinocular.sim.backends.BACKENDS`)."""
+    try:
+        runner = backends.BACKENDS[backend]
+    except KeyError:
+        raise InputError(f"unknown backend {backend!r} (choose from "
+                         f"{', '.join(backends.BACKENDS)})") from None
+    for name, image in zip(("left", "center", "right"), (left, center, right)):
+        if image.shape != (config.height, config.width) or image.dtype != np.uint8:
+            raise InputError(f"{name} image must be uint8 of {config.width}x{config.height}, "
+                             f"got {image.dtype} {image.shape[1]}x{image.shape[0]}")
+    return runner(config, left, center, right, **options)

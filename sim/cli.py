@@ -1,0 +1,287 @@
+"""The ``trinocular`` command line: a thin layer over `trinocular.sim.api`.
+
+Every command that takes a configuration accepts each `StereoConfig` field as a kebab-case flag
+(``--max-disparity 48``). Bad input (files, sizes, values) ends with one line on stderr and exit
+status 2, never a traceback.
+"""
+
+import argparse
+import json
+import sys
+from dataclasses import fields
+from pathlib import Path
+
+from ..hdl.config import StereoConfig
+from . import api, backends
+from .result import InputError
+
+__all__ = ["main", "build_parser"]
+
+_FIELD_HELP = {
+    "width": "frame width in pixels",
+    "height": "frame height in pixels",
+    "max_disparity": "largest disparity searched, Dmax",
+    "lanes": "rows matched in parallel per polarity (the paper: 8)",
+    "parallel_disparities": "disparities matched in parallel",
+    "gradient_threshold": "thinning threshold T on the 7-bit gradient magnitude (0-62)",
+    "dark_level": "7-bit column-sum level below which Sobel replaces Sobel-Ratio",
+    "ratio_scale": "gradient PROM scale: ratio_scale * (max/min - 1)",
+    "segment_min_pixels": "edge pixels needed in a 5-pixel vertical segment (1 = filter off)",
+    "histogram_window": "half-width w of the histogram window",
+    "histogram_threshold": "pixels a windowed-histogram peak must exceed",
+    "min_disparity": "smallest disparity the peak search considers",
+    "roi": "histogram region of interest X0,Y0,X1,Y1 (half-open) or 'none'",
+    "lane_half_width_m": "lateral gate of the histogram in metres, or 'none'",
+    "baseline_m": "camera baseline in metres",
+    "focal_px": "focal length in pixels",
+}
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line, with exit status 2."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _parse_int(text):
+    try:
+        return int(text, 10)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+
+
+def _parse_float(text):
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if value != value or value in (float("inf"), float("-inf")):
+        raise argparse.ArgumentTypeError(f"not a finite number: {text!r}")
+    return value
+
+
+def _parse_optional_float(text):
+    return None if text.strip().lower() == "none" else _parse_float(text)
+
+
+def _parse_roi(text):
+    if text.strip().lower() == "none":
+        return None
+    parts = text.split(",")
+    if len(parts) != 4:
+        raise argparse.ArgumentTypeError(f"expected X0,Y0,X1,Y1 or 'none', not {text!r}")
+    return tuple(_parse_int(p.strip()) for p in parts)
+
+
+def _add_config_flags(parser):
+    group = parser.add_argument_group("configuration (defaults as StereoConfig)")
+    defaults = StereoConfig()
+    for f in fields(StereoConfig):
+        default = getattr(defaults, f.name)
+        kind = {int: _parse_int, float: _parse_float}.get(f.type)
+        if kind is None:
+            kind = _parse_roi if f.name == "roi" else _parse_optional_float
+        metavar = "X0,Y0,X1,Y1" if f.name == "roi" else f.name.upper().replace("_", "-")
+        group.add_argument(f"--{f.name.replace('_', '-')}", dest=f"config_{f.name}",
+                           type=kind, default=argparse.SUPPRESS, metavar=metavar,
+                           help=f"{_FIELD_HELP[f.name]} (default {default})")
+
+
+def _config_overrides(args):
+    return {k[len("config_"):]: v for k, v in vars(args).items() if k.startswith("config_")}
+
+
+def _make_config(args, **base):
+    try:
+        return StereoConfig(**{**base, **_config_overrides(args)})
+    except (TypeError, ValueError) as exc:
+        raise InputError(str(exc)) from None
+
+
+def _add_backend_flag(parser):
+    parser.add_argument("--backend", choices=list(backends.BACKENDS), default="numpy",
+                        help="implementation to run: numpy (the bit-exact model) "
+                             "(default %(default)s)")
+
+
+def _add_scene_flags(parser, distance_default):
+    parser.add_argument("--distance", type=_parse_float, default=distance_default,
+                        metavar="METRES",
+                        help="distance of the lead vehicle (default %(default)s)")
+    parser.add_argument("--seed", type=_parse_int, default=0,
+                        help="seed of textures, shades and noise (default 0)")
+    parser.add_argument("--illumination", type=_parse_float, default=1.0, metavar="F",
+                        help="ambient light factor: 1 day, 0.25 dusk (default 1.0)")
+    parser.add_argument("--no-vehicle", action="store_true",
+                        help="no lead vehicle (the post filter should then find nothing)")
+    parser.add_argument("--second-vehicle", type=_parse_float, default=None, metavar="METRES",
+                        help="add a vehicle in the right-hand lane at this distance")
+    parser.add_argument("--no-poles", action="store_true", help="no roadside posts")
+    parser.add_argument("--no-guard-rail", action="store_true", help="no guard rail")
+    parser.add_argument("--noise", type=_parse_float, default=2.0, metavar="SIGMA",
+                        help="sensor noise, gray levels (default 2.0)")
+
+
+def _scene_spec(args):
+    from .scene import SceneSpec
+
+    try:
+        return SceneSpec(
+            lead_distance_m=None if args.no_vehicle else args.distance,
+            seed=args.seed,
+            illumination=args.illumination,
+            second_vehicle_m=args.second_vehicle,
+            poles=not args.no_poles,
+            guard_rail=not args.no_guard_rail,
+            noise_sigma=args.noise,
+        )
+    except (TypeError, ValueError) as exc:
+        raise InputError(str(exc)) from None
+
+
+def _check_out_dir(path):
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"{out}: exists and is not a directory")
+    return out
+
+
+def _describe(result):
+    if not result.found:
+        return "nothing found"
+    return (f"d = {result.nearest_disparity} px -> {result.distance_m:.2f} m "
+            f"(peak of {result.peak_count} pixels)")
+
+
+# --- commands --------------------------------------------------------------------------------
+
+def cmd_scene(args):
+    from .scene import render_scene, write_scene
+
+    config = _make_config(args)
+    spec = _scene_spec(args)
+    out = _check_out_dir(args.out)
+    scene = render_scene(config, spec)
+    write_scene(scene, out)
+    truth = scene.truth
+    if truth["lead_distance_m"] is None:
+        what = "no lead vehicle"
+    else:
+        what = (f"lead vehicle at {truth['lead_distance_m']:.2f} m "
+                f"(true disparity {truth['lead_disparity']:.2f} px)")
+    print(f"wrote {out}/: left.png center.png right.png truth.json, "
+          f"{config.width}x{config.height}, {what}")
+    return 0
+
+
+def cmd_run(args):
+    left, center, right = api.load_triplet(args.left, args.center, args.right)
+    config = api.config_for(center, **_config_overrides(args))
+    out = _check_out_dir(args.out) if args.out else None
+    result = api.run(config, left, center, right, backend=args.backend)
+    if out is not None:
+        result.save(out, center)
+    if args.json:
+        print(json.dumps(result.to_json(), indent=2))
+    else:
+        print(f"trinocular run ({result.backend}): {config.width}x{config.height}, "
+              f"Dmax {config.max_disparity}")
+        print(f"  matched pixels: {result.matched_pixels} "
+              f"({result.multi_pixels} multi-match)")
+        print(f"  nearest object: {_describe(result)}")
+        if out is not None:
+            print(f"  wrote {out}/ (maps as .npy, disparity.png, edges.png, histogram.png, "
+                  f"result.json)")
+    return 0
+
+
+def cmd_demo(args):
+    from .scene import render_scene, write_scene
+
+    config = _make_config(args)
+    spec = _scene_spec(args)
+    out = _check_out_dir(args.out) if args.out else None
+    scene = render_scene(config, spec)
+    result = api.run(config, scene.left, scene.center, scene.right, backend=args.backend)
+    if out is not None:
+        write_scene(scene, out)
+        result.save(out, scene.center)
+    truth = scene.truth
+    if truth["lead_distance_m"] is None:
+        print("true:     no lead vehicle")
+    else:
+        true_d = truth["lead_disparity"]
+        z = truth["lead_distance_m"]
+        # ±1 disparity of quantisation around the true distance (Z² / (f·B) per pixel).
+        quantum = z * z / config.distance_scale_m
+        print(f"true:     lead vehicle at {z:.2f} m (disparity {true_d:.2f} px; "
+              f"±1 px of disparity is about ±{quantum:.2f} m here)")
+    print(f"measured: {_describe(result)} [{result.backend} backend, "
+          f"{config.width}x{config.height}, Dmax {config.max_disparity}]")
+    if result.found and truth["lead_distance_m"] is not None:
+        error = result.distance_m - truth["lead_distance_m"]
+        print(f"error:    {error:+.2f} m ({100 * error / truth['lead_distance_m']:+.1f} %)")
+    if out is not None:
+        print(f"wrote {out}/")
+    return 0
+
+
+def build_parser():
+    """The argument parser of the ``trinocular`` command (every command has ``--help``)."""
+    parser = _Parser(
+        prog="trinocular",
+        description="Trinocular edge-based stereo vision core for intelligent cruise control "
+                    "(after Masaki & Gupta, 1994): scenes, runs and demos.")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sub.required = True
+
+    p = sub.add_parser("scene", help="render a synthetic road-scene triplet with ground truth",
+                       description="Render three camera views of a synthetic road scene and "
+                                   "write left.png center.png right.png truth.json.")
+    _add_scene_flags(p, distance_default=20.0)
+    p.add_argument("--out", default="scene", metavar="DIR",
+                   help="output folder (default %(default)s)")
+    _add_config_flags(p)
+    p.set_defaults(func=cmd_scene)
+
+    p = sub.add_parser("run", help="run a left/center/right triplet through the pipeline",
+                       description="Run three images through feature extraction, stereo "
+                                   "matching and post filtering. The image size sets the "
+                                   "width and height.")
+    p.add_argument("left", help="left camera image (8-bit gray, or colour: converted)")
+    p.add_argument("center", help="centre camera image")
+    p.add_argument("right", help="right camera image")
+    _add_backend_flag(p)
+    p.add_argument("--out", metavar="DIR",
+                   help="write every map (.npy), pictures and result.json here")
+    p.add_argument("--json", action="store_true", help="print result.json to stdout")
+    _add_config_flags(p)
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("demo", help="render a scene, run it, print true and measured distance",
+                       description="Render a synthetic road scene with a lead vehicle, run it "
+                                   "through the pipeline and print the true and the measured "
+                                   "distance. No files needed.")
+    _add_scene_flags(p, distance_default=20.0)
+    _add_backend_flag(p)
+    p.add_argument("--out", metavar="DIR",
+                   help="also write the scene, every map, pictures and result.json here")
+    _add_config_flags(p)
+    p.set_defaults(func=cmd_demo)
+    return parser
+
+
+def main(argv=None):
+    """Entry point of the ``trinocular`` console script; returns the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except InputError as exc:
+        print(f"trinocular {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,116 @@
+"""Pictures a person looks at instead of reading maps: disparity overlay, edges, histogram.
+
+All are PNG files. Matplotlib runs headless (the Agg backend), so no display is needed.
+"""
+
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+__all__ = ["write_pictures", "disparity_picture", "edges_picture", "histogram_picture"]
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _scale_for(width):
+    # Small frames are enlarged so that single edge pixels stay visible.
+    return max(1, 512 // width)
+
+
+def _enlarge(image, scale):
+    return cv2.resize(image, None, fx=scale, fy=scale, interpolation=cv2.INTER_NEAREST)
+
+
+def edges_picture(center_image, maps, path):
+    """Thinned edges and surviving segments of the three cameras, positive red, negative blue.
+
+    Top row: edges after thinning; bottom row: after the segment filter; columns left, centre,
+    right camera, on black.
+    """
+    h, w = center_image.shape
+    scale = _scale_for(w)
+    tiles = []
+    for stage in ("edges", "segments"):
+        row = []
+        for cam in ("left", "center", "right"):
+            base = np.full((h, w, 3), 0, np.uint8)
+            base[maps[f"{stage}_{cam}_pos"]] = (40, 40, 255)   # BGR red
+            base[maps[f"{stage}_{cam}_neg"]] = (255, 120, 40)  # BGR blue
+            tile = _enlarge(base, scale)
+            cv2.putText(tile, f"{cam} {stage}", (4, 14), cv2.FONT_HERSHEY_SIMPLEX, 0.45,
+                        (255, 255, 255), 1, cv2.LINE_AA)
+            row.append(np.pad(tile, ((1, 1), (1, 1), (0, 0)), constant_values=128))
+        tiles.append(np.hstack(row))
+    cv2.imwrite(str(path), np.vstack(tiles))
+
+
+def disparity_picture(center_image, disparity, config, path, title=None):
+    """The centre image in gray with every matched pixel coloured by its disparity."""
+    plt = _pyplot()
+    h, w = center_image.shape
+    fig, ax = plt.subplots(figsize=(6.4, 6.4 * h / w + 0.6), dpi=100)
+    ax.imshow(center_image, cmap="gray", vmin=0, vmax=255, interpolation="nearest")
+    # Matches are thin edge pixels: grow them for the eye only (the .npy map is untouched).
+    grown = cv2.dilate(np.where(disparity >= 0, disparity + 1, 0).astype(np.uint16),
+                       np.ones((1, 2), np.uint8))
+    matched = np.ma.masked_equal(grown.astype(float) - 1, -1)
+    im = ax.imshow(matched, cmap="turbo", vmin=0, vmax=config.max_disparity,
+                   interpolation="nearest")
+    x0, y0, x1, y1 = config.roi_box
+    if config.roi is not None:
+        ax.add_patch(plt.Rectangle((x0 - 0.5, y0 - 0.5), x1 - x0, y1 - y0, fill=False,
+                                   edgecolor="white", linestyle="--", linewidth=1))
+    ax.set_title(title or "disparity of matched edge pixels", fontsize=10)
+    ax.set_axis_off()
+    bar = fig.colorbar(im, ax=ax, fraction=0.046, pad=0.02)
+    bar.set_label("disparity d [px]   (Z = f·B/d)")
+    fig.savefig(path, bbox_inches="tight")
+    plt.close(fig)
+
+
+def histogram_picture(histogram, windowed, config, peak_disparity, found, path, title=None):
+    """Distance histogram H, windowed histogram Hw, the threshold and the chosen peak (§4.1)."""
+    plt = _pyplot()
+    d = np.arange(len(histogram))
+    fig, ax = plt.subplots(figsize=(8, 3.6), dpi=100)
+    ax.bar(d, histogram, width=0.9, color="#8aa9c9", label="H[d] matched pixels")
+    ax.plot(d, windowed, color="#1f3b73", linewidth=1.5,
+            label=f"Hw[d], window ±{config.histogram_window}")
+    ax.axhline(config.histogram_threshold, color="#c0392b", linestyle="--", linewidth=1,
+               label=f"threshold {config.histogram_threshold}")
+    if config.min_disparity > 0:
+        ax.axvspan(-0.5, config.min_disparity - 0.5, color="#dddddd", alpha=0.6,
+                   label="beyond range")
+    if found:
+        ax.plot([peak_disparity], [windowed[peak_disparity]], "v", color="#c0392b",
+                markersize=10,
+                label=f"nearest peak d={peak_disparity}: "
+                      f"{config.distance_m(peak_disparity):.1f} m")
+    ax.set_xlim(-0.5, config.max_disparity + 0.5)
+    ax.set_xlabel("disparity d [px]   (larger d = nearer)")
+    ax.set_ylabel("pixels")
+    ax.set_title(title or ("nearest object found" if found else "no object found"), fontsize=10)
+    ax.legend(fontsize=8, loc="upper right")
+    fig.savefig(path, bbox_inches="tight")
+    plt.close(fig)
+
+
+def write_pictures(out_dir, center_image, result):
+    """Write ``disparity.png``, ``edges.png`` and ``histogram.png`` for a `StereoResult`."""
+    out = Path(out_dir)
+    config = result.config
+    distance = (f"{result.distance_m:.1f} m (d={result.nearest_disparity})" if result.found
+                else "nothing found")
+    disparity_picture(center_image, result.maps["disparity"], config, out / "disparity.png",
+                      title=f"{result.backend}: nearest object {distance}")
+    edges_picture(center_image, result.maps, out / "edges.png")
+    histogram_picture(result.maps["histogram"], result.maps["windowed_histogram"], config,
+                      result.nearest_disparity, result.found, out / "histogram.png")

@@ -1,0 +1,107 @@
+"""The outcome of a run, the same for every backend, and how it is written to a folder."""
+
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..hdl.config import StereoConfig
+
+__all__ = ["InputError", "StereoResult", "MAP_DTYPES"]
+
+#: Every map a run writes as ``.npy``, with its dtype.
+MAP_DTYPES = {
+    **{f"gradient_{cam}": np.int8 for cam in ("left", "center", "right")},
+    **{f"{stage}_{cam}_{pol}": np.bool_
+       for stage in ("edges", "segments")
+       for cam in ("left", "center", "right")
+       for pol in ("pos", "neg")},
+    "disparity": np.int16,
+    "multi": np.bool_,
+    "histogram": np.int64,
+    "windowed_histogram": np.int64,
+}
+
+
+class InputError(Exception):
+    """Input a user can fix (a bad file, a size mismatch, a bad parameter): one-line message."""
+
+
+@dataclass
+class StereoResult:
+    """The outcome of one triplet through one backend: every map and the post-filter result.
+
+    Attributes
+    ----------
+    config : StereoConfig
+    backend : str
+        Name of the backend that produced it.
+    maps : dict
+        Every map of :data:`MAP_DTYPES`, as numpy arrays of those dtypes.
+    nearest_disparity, found, peak_count : int, bool, int
+        The post filter's output (§4.1): nearest peak, whether there is one, its ``Hw`` value.
+    distance_cm : int
+        The distance-table value for the peak (0 when nothing is found).
+    extra : dict
+        Backend facts such as ``cycles`` and ``stages_in_gateware``.
+    """
+
+    config: StereoConfig
+    backend: str
+    maps: dict
+    nearest_disparity: int
+    found: bool
+    peak_count: int
+    distance_cm: int
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def distance_m(self):
+        """Distance of the nearest object in metres, ``f · B / d``; ``None`` if none found."""
+        return self.config.distance_m(self.nearest_disparity) if self.found else None
+
+    @property
+    def matched_pixels(self):
+        return int(np.count_nonzero(self.maps["disparity"] >= 0))
+
+    @property
+    def multi_pixels(self):
+        return int(np.count_nonzero(self.maps["multi"]))
+
+    def to_json(self):
+        """The ``result.json`` dictionary."""
+        return {
+            "nearest_disparity": int(self.nearest_disparity),
+            "distance_m": self.distance_m,
+            "distance_cm": int(self.distance_cm),
+            "found": bool(self.found),
+            "peak_count": int(self.peak_count),
+            "matched_pixels": self.matched_pixels,
+            "multi_pixels": self.multi_pixels,
+            "backend": self.backend,
+            **self.extra,
+            "config": self.config.to_dict(),
+        }
+
+    def save(self, out_dir, center=None, *, pictures=True):
+        """Write every map as ``.npy``, the pictures (given the centre image) and ``result.json``.
+
+        ``result.json`` is written last, so a folder that has one is complete.
+        """
+        out = Path(out_dir)
+        if out.exists() and not out.is_dir():
+            raise InputError(f"{out}: exists and is not a directory")
+        out.mkdir(parents=True, exist_ok=True)
+        stale = out / "result.json"
+        if stale.exists():
+            stale.unlink()
+        for name, dtype in MAP_DTYPES.items():
+            np.save(out / f"{name}.npy", np.asarray(self.maps[name], dtype=dtype))
+        if pictures and center is not None:
+            from . import pictures as pics
+            pics.write_pictures(out, center, self)
+        tmp = out / "result.json.tmp"
+        tmp.write_text(json.dumps(self.to_json(), indent=2) + "\n")
+        os.replace(tmp, out / "result.json")
