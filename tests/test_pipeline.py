@@ -1,0 +1,73 @@
+"""The whole model on synthetic road scenes with ground truth (256 × 256, the default config)."""
+
+import numpy as np
+import pytest
+
+from trinocular.hdl.config import StereoConfig
+from trinocular.sim import api
+from trinocular.sim.scene import SceneSpec, render_scene
+
+CONFIG = StereoConfig()
+
+
+def measure(spec, config=CONFIG):
+    scene = render_scene(config, spec)
+    return scene, api.run(config, scene.left, scene.center, scene.right)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+@pytest.mark.parametrize("distance", [10.0, 20.0, 40.0])
+def test_lead_vehicle_distance_within_one_disparity(distance, seed):
+    scene, result = measure(SceneSpec(lead_distance_m=distance, seed=seed))
+    true_d = scene.truth["lead_disparity"]
+    assert result.found, f"no vehicle found at {distance} m"
+    assert abs(result.nearest_disparity - true_d) <= 1
+    # ±1 disparity is the quantisation: the distance lies between f·B/(d+1) and f·B/(d−1).
+    assert CONFIG.distance_m(true_d + 1) <= result.distance_m <= CONFIG.distance_m(true_d - 1)
+    print(f"{distance:5.1f} m seed {seed}: measured {result.distance_m:.2f} m "
+          f"(d = {result.nearest_disparity}, true {true_d:.2f})")
+
+
+@pytest.mark.parametrize("illumination", [0.5, 0.25])
+def test_dusk_scene_still_finds_the_vehicle(illumination):
+    scene, result = measure(SceneSpec(lead_distance_m=15.0, illumination=illumination))
+    assert result.found and abs(result.nearest_disparity - scene.truth["lead_disparity"]) <= 1
+
+
+@pytest.mark.parametrize("spec", [
+    SceneSpec(lead_distance_m=None, seed=0),
+    SceneSpec(lead_distance_m=None, seed=1),
+    SceneSpec(lead_distance_m=None, seed=2, second_vehicle_m=25.0),
+    SceneSpec(lead_distance_m=None, seed=3, illumination=0.25),
+], ids=["empty-0", "empty-1", "next-lane-vehicle", "dusk"])
+def test_no_detection_without_a_lead_vehicle(spec):
+    _, result = measure(spec)
+    assert not result.found and result.distance_m is None
+    assert result.matched_pixels > 0            # there are matches: poles, markings, rail
+
+
+def test_lateral_gate_is_what_ignores_the_next_lane():
+    # The vehicle in the next lane is a real object: without the gate the histogram finds it.
+    spec = SceneSpec(lead_distance_m=None, seed=2, second_vehicle_m=25.0)
+    _, ungated = measure(spec, CONFIG.replace(lane_half_width_m=None))
+    assert ungated.found and abs(ungated.nearest_disparity - 640 * 0.3 / 25) <= 1
+
+
+def test_the_nearer_of_two_vehicles_wins():
+    # A lead vehicle at 12 m in front of a second one at 30 m offset into the gate.
+    spec = SceneSpec(lead_distance_m=12.0, second_vehicle_m=30.0, seed=4)
+    scene, result = measure(spec, CONFIG.replace(lane_half_width_m=None))
+    assert result.found and abs(result.nearest_disparity - scene.truth["lead_disparity"]) <= 1
+    hist = result.maps["windowed_histogram"]
+    far = round(scene.truth["second_disparity"])
+    assert hist[far - 1:far + 2].max() > CONFIG.histogram_threshold   # the far one is a peak too
+
+
+def test_matches_lie_on_the_true_depth():
+    scene, result = measure(SceneSpec(lead_distance_m=15.0, seed=5))
+    disparity = result.maps["disparity"]
+    lead = (scene.labels == 3) & (disparity >= 0)
+    assert lead.sum() > 50
+    within = np.mean(np.abs(disparity[lead] - scene.disparity[lead]) <= 1)
+    print(f"lead-vehicle matches within 1 px of the true disparity: {within:.3f}")
+    assert within > 0.65          # measured 0.730 (the rest are nearer false matches, §4.3)
