@@ -71,3 +71,24 @@ def test_matches_lie_on_the_true_depth():
     within = np.mean(np.abs(disparity[lead] - scene.disparity[lead]) <= 1)
     print(f"lead-vehicle matches within 1 px of the true disparity: {within:.3f}")
     assert within > 0.65          # measured 0.730 (the rest are nearer false matches, §4.3)
+
+
+def lead_matches(true_d, seeds=(0, 1, 2)):
+    """Lead-vehicle pixels matched within 1 of ``true_d``, summed over ``seeds``."""
+    total = 0
+    for seed in seeds:
+        scene, result = measure(SceneSpec(lead_distance_m=CONFIG.distance_m(1) / true_d,
+                                          seed=seed))
+        lead = scene.labels == 3
+        total += int((lead & (np.abs(result.maps["disparity"] - true_d) <= 1)).sum())
+    return total
+
+
+def test_parity_blind_spot():
+    # docs/model.md §2: left and right edges must be exactly 2d apart, so a vehicle at a
+    # half-integer disparity (odd separation) gets far fewer matches than at integer ones.
+    # Measured over seeds 0-2: 171 at d = 10, 99 at d = 10.5, 205 at d = 11.
+    at_integer = min(lead_matches(10.0), lead_matches(11.0))
+    at_half = lead_matches(10.5)
+    print(f"lead matches: half-integer d {at_half}, integer d at least {at_integer}")
+    assert at_half < 0.75 * at_integer
