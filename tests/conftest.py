@@ -46,3 +46,36 @@ def tsukuba():
 @pytest.fixture
 def small_config():
     return StereoConfig(width=32, height=24, max_disparity=8)
+
+
+#: The small frame the Amaranth-simulator tests use (DESIGN.md §4: 32 × 24, Dmax 8).
+SMALL = StereoConfig(width=32, height=24, max_disparity=8)
+
+
+def small_triplets():
+    """Three 32 × 24 triplets for gateware tests: random pixels, a road scene, Tsukuba.
+
+    The road scene is a 256 × 256 render cut down around the lead vehicle, 30 m ahead (d = 6.4); the
+    Tsukuba patch is cut from the col2/3/4 window, where the lamp and the head stand.
+    """
+    from trinocular.sim.scene import SceneSpec, render_scene
+
+    rng = np.random.default_rng(7)
+    random = tuple(rng.integers(0, 256, (SMALL.height, SMALL.width), dtype=np.uint8)
+                   for _ in range(3))
+    scene = render_scene(StereoConfig(), SceneSpec(lead_distance_m=30.0, seed=3))
+    x0, y0, x1, y1 = scene.truth["lead_bbox"]
+    cy = (y0 + y1) // 2
+    rows = slice(cy - SMALL.height // 2, cy + SMALL.height // 2)
+    cols = slice(x0 - 10, x0 - 10 + SMALL.width)  # its left side, 10 px in
+    road = tuple(img[rows, cols] for img in (scene.left, scene.center, scene.right))
+    left, center, right, _ = tsukuba_triplet(1)
+    rows, cols = slice(100, 100 + SMALL.height), slice(100, 100 + SMALL.width)
+    tsukuba = tuple(img[rows, cols] for img in (left, center, right))
+    return {"random": random, "road": road, "tsukuba": tsukuba}
+
+
+@pytest.fixture(scope="session")
+def small_images():
+    """``{"random" | "road" | "tsukuba": (left, center, right)}``, 32 × 24 each."""
+    return small_triplets()
