@@ -1,0 +1,143 @@
+"""Feature extraction of one camera: gradient PROM, thinning, segment filter (§4.2, figure 3)."""
+
+from amaranth.hdl import Module, Mux, Signal, signed
+from amaranth.lib import wiring
+from amaranth.lib.wiring import In, Out
+
+from .config import StereoConfig
+from .gradient import Gradient
+from .raster import EDGE_LAYOUT, input_layout, raster_signature
+from .segment_filter import SegmentFilter
+from .tables import GRADIENT_BITS, gradient_table
+from .thinning import Thinning
+
+__all__ = ["FeatureExtractor"]
+
+
+class FeatureExtractor(wiring.Component):
+    """One camera's vertical-edge segments from its pixels: figure 3 of the paper.
+
+    :class:`~trinocular.hdl.gradient.Gradient`, :class:`~trinocular.hdl.thinning.Thinning` and
+    :class:`~trinocular.hdl.segment_filter.SegmentFilter` in a row, with a front end that takes
+    the camera's stream as it comes: the pixels of a frame in raster order, ``first`` on pixel
+    ``(0, 0)``, ``valid`` low whenever the camera has nothing (blanking, or any other gap). After a
+    frame's last pixel the front end clocks the units by itself until the frame's last output is
+    out, unless the next frame's pixels do it first, so frames may also follow back to back.
+
+    Parameters
+    ----------
+    config : StereoConfig
+        Supplies the frame size, the gradient threshold, the segment rule, and (unless ``table``
+        is given) the PROM contents.
+    table : array of 16384 int, optional
+        Replaces the PROM contents (for ablations such as plain Sobel).
+
+    Members
+    -------
+    i : In(raster stream of 8-bit pixels)
+        Payload ``data`` (the pixel) and ``first``. Always ready.
+    o : Out(raster stream of :data:`~trinocular.hdl.raster.EDGE_LAYOUT`)
+        The segment bits of every pixel, in raster order, ``first`` on pixel ``(0, 0)``; valid
+        exactly once per pixel of a frame.
+    gradient : Out(raster stream of signed 7-bit gradients)
+        The gradient of every pixel, for inspection, in raster order like ``o``.
+    edges : Out(raster stream of :data:`~trinocular.hdl.raster.EDGE_LAYOUT`)
+        The thinned edges of every pixel, for inspection, in raster order like ``o``.
+
+    The latency of ``o`` is :attr:`latency` = ``3 · width + 4`` pixels (three rows and four
+    pixels) plus :attr:`pipeline_cycles` = 3 clock cycles: pixel ``n`` of a frame leaves
+    ``o`` three cycles after the cycle in which pixel ``n + latency`` enters, or in which the
+    front end would have taken it. The throughput is one pixel per clock cycle.
+
+    Raises
+    ------
+    TypeError
+        ``config`` is not a :class:`StereoConfig`.
+    """
+
+    def __init__(self, config, *, table=None):
+        if not isinstance(config, StereoConfig):
+            raise TypeError(f"Configuration must be a StereoConfig, not {config!r}")
+        self._config = config
+        self._gradient = Gradient(config.width, config.height,
+                                  gradient_table(config) if table is None else table)
+        self._thinning = Thinning(config.width, config.height, config.gradient_threshold)
+        self._segments = SegmentFilter(config.width, config.height, config.segment_min_pixels)
+        super().__init__({
+            "i": In(raster_signature(input_layout(8))),
+            "o": Out(raster_signature(input_layout(EDGE_LAYOUT))),
+            "gradient": Out(raster_signature(input_layout(signed(GRADIENT_BITS)))),
+            "edges": Out(raster_signature(input_layout(EDGE_LAYOUT))),
+        })
+
+    @property
+    def config(self):
+        return self._config
+
+    @property
+    def latency(self):
+        """Pixels between a pixel's input and its segment bits' output."""
+        return self._gradient.latency + self._thinning.latency + self._segments.latency
+
+    @property
+    def pipeline_cycles(self):
+        """Clock cycles each unit's output register adds on top of :attr:`latency`."""
+        return 3
+
+    def elaborate(self, platform):
+        m = Module()
+        c = self._config
+        frame = c.width * c.height
+        m.submodules.gradient = gradient = self._gradient
+        m.submodules.thinning = thinning = self._thinning
+        m.submodules.segments = segments = self._segments
+
+        # The ports of this unit are used first, so that the waveform shows them under their
+        # own names (the units' `i` and `o`, used here too, get the `$n` suffixes).
+        for port, unit in ((self.o, segments), (self.gradient, gradient), (self.edges, thinning)):
+            m.d.comb += [
+                port.payload.data.eq(unit.o.payload.data),
+                port.payload.first.eq(unit.o.payload.first),
+                port.valid.eq(unit.o.valid & unit.o.payload.inside),
+            ]
+        pixel = Signal(8)
+        first = Signal()
+        m.d.comb += [
+            pixel.eq(Mux(self.i.valid, self.i.payload.data, 0)),
+            first.eq(self.i.valid & self.i.payload.first),
+        ]
+
+        # Front end: count the frame's pixels; after its last one, keep stepping the units
+        # (with don't-care data) until `latency` more steps have pushed its last output out.
+        receiving = Signal()
+        position = Signal(range(frame))
+        run_out = Signal(range(self.latency + 1))
+        self_step = Signal()
+        step = Signal()
+        last = Signal()
+        m.d.comb += [
+            self_step.eq(~receiving & (run_out != 0)),
+            step.eq(self.i.valid | self_step),
+            last.eq(self.i.valid & receiving & (position == frame - 1)),
+        ]
+        with m.If(first):
+            m.d.sync += [receiving.eq(1), position.eq(1)]
+        with m.Elif(self.i.valid & receiving):
+            m.d.sync += position.eq(position + 1)
+            with m.If(last):
+                m.d.sync += [receiving.eq(0), run_out.eq(self.latency)]
+        with m.If(step & (run_out != 0) & ~last):
+            m.d.sync += run_out.eq(run_out - 1)
+
+        m.d.comb += [
+            gradient.i.valid.eq(step),
+            gradient.i.payload.data.eq(pixel),
+            gradient.i.payload.first.eq(first),
+        ]
+        for source, sink in ((gradient, thinning), (thinning, segments)):
+            m.d.comb += [
+                sink.i.valid.eq(source.o.valid),
+                sink.i.payload.data.eq(source.o.payload.data),
+                sink.i.payload.first.eq(source.o.payload.first),
+            ]
+        return m

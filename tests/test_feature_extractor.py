@@ -1,0 +1,88 @@
+"""FeatureExtractor: the three units composed, fed as a camera feeds them (gaps, frames)."""
+
+import numpy as np
+import pytest
+
+from trinocular.hdl.config import StereoConfig
+from trinocular.hdl.feature_extractor import FeatureExtractor
+from trinocular.sim import model
+from trinocular.sim.drive import raster, run_feature_extractors, simulate
+
+from conftest import SMALL
+
+CAMERAS = ("left", "center", "right")
+
+
+def assert_same_as_model(maps, images, config=SMALL):
+    """Every map of every camera and frame equal to the model's, bit for bit."""
+    for camera, frames in images.items():
+        for frame, (got, image) in enumerate(zip(maps[camera], frames)):
+            ref = model.features(image, config)
+            where = f"{camera} frame {frame}"
+            np.testing.assert_array_equal(got["gradient"], ref["gradient"], err_msg=where)
+            for stage in ("edges", "segments"):
+                for k, polarity in enumerate(("pos", "neg")):
+                    np.testing.assert_array_equal(got[stage][k], ref[f"{stage}_{polarity}"],
+                                                  err_msg=f"{where} {stage} {polarity}")
+            for stage, firsts in got["firsts"].items():
+                assert firsts[0] == 1 and sum(firsts) == 1, f"{where} {stage}: first flags"
+
+
+@pytest.mark.parametrize("kind", ["random", "road", "tsukuba"])
+def test_equals_the_model(small_images, kind):
+    images = {camera: [image] for camera, image in zip(CAMERAS, small_images[kind])}
+    maps, cycles = run_feature_extractors(SMALL, images)
+    assert_same_as_model(maps, images)
+
+
+def test_random_gaps_and_two_frames_back_to_back(small_images):
+    images = {camera: [small_images["road"][k], small_images["tsukuba"][k]]
+              for k, camera in enumerate(CAMERAS)}
+    maps, _ = run_feature_extractors(SMALL, images, frames=2, gaps=0.35, seed=21)
+    assert_same_as_model(maps, images)
+
+
+def test_another_size_and_rule():
+    config = StereoConfig(width=20, height=10, max_disparity=4, lanes=5,
+                          gradient_threshold=3, segment_min_pixels=3)
+    rng = np.random.default_rng(1)
+    images = {camera: [rng.integers(0, 256, (10, 20), dtype=np.uint8)] for camera in CAMERAS}
+    maps, _ = run_feature_extractors(config, images, gaps=0.2, seed=2)
+    assert_same_as_model(maps, images, config)
+
+
+def test_cycles_of_two_frames_without_gaps(small_images):
+    images = {camera: [small_images["random"][k]] * 2 for k, camera in enumerate(CAMERAS)}
+    dut = FeatureExtractor(SMALL)
+    _, cycles = run_feature_extractors(SMALL, images, frames=2)
+    # The last output leaves `latency` steps and `pipeline_cycles` registers after the last pixel.
+    assert cycles == 2 * SMALL.width * SMALL.height + dut.latency + dut.pipeline_cycles
+
+
+def test_latency_properties_give_the_output_cycle():
+    # Continuous input, no run-out elements: the front end clocks the units out by itself.
+    dut = FeatureExtractor(SMALL)
+    pixels = SMALL.width * SMALL.height
+    image = np.random.default_rng(4).integers(0, 256, (SMALL.height, SMALL.width))
+    elements = raster(image, dut.i.payload.shape())
+    cycles = []
+
+    async def testbench(ctx):
+        for cycle in range(pixels + dut.latency + dut.pipeline_cycles + 1):
+            ctx.set(dut.i.valid, cycle < pixels)
+            ctx.set(dut.i.payload.as_value(), elements[cycle] if cycle < pixels else 0)
+            if ctx.get(dut.o.valid):
+                cycles.append(cycle)
+            await ctx.tick()
+
+    simulate(dut, testbench)
+    assert cycles == [n + dut.latency + dut.pipeline_cycles for n in range(pixels)]
+
+
+def test_latency_is_three_rows_and_four_pixels():
+    assert FeatureExtractor(SMALL).latency == 3 * 32 + 4
+
+
+def test_config_is_checked():
+    with pytest.raises(TypeError, match=r"^Configuration must be a StereoConfig, not 'small'$"):
+        FeatureExtractor("small")
