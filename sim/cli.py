@@ -101,8 +101,29 @@ def _make_config(args, **base):
 
 def _add_backend_flag(parser):
     parser.add_argument("--backend", choices=list(backends.BACKENDS), default="numpy",
-                        help="implementation to run: numpy (the bit-exact model) "
+                        help="implementation to run: numpy (the bit-exact model) or amaranth "
+                             "(the gateware in the Amaranth simulator; slow, use small frames) "
                              "(default %(default)s)")
+    parser.add_argument("--vcd", metavar="FILE",
+                        help="with --backend amaranth: write the waveform of the gateware's "
+                             "ports to FILE, and a GTKWave save file beside it (.gtkw)")
+
+
+def _backend_options(args):
+    """Options for the chosen backend, from --vcd; a progress bar for the simulators."""
+    if args.backend == "numpy":
+        if args.vcd is not None:
+            raise InputError("--vcd needs a gateware backend (--backend amaranth)")
+        return {}
+    options = {"progress": True}
+    if args.vcd is not None:
+        vcd = Path(args.vcd)
+        if vcd.is_dir():
+            raise InputError(f"--vcd {vcd}: is a directory")
+        if not vcd.parent.is_dir():
+            raise InputError(f"--vcd {vcd}: no such directory {vcd.parent}")
+        options["vcd"] = vcd
+    return options
 
 
 def _add_scene_flags(parser, distance_default):
@@ -179,7 +200,8 @@ def cmd_run(args):
     left, center, right = api.load_triplet(args.left, args.center, args.right)
     config = api.config_for(center, **_config_overrides(args))
     out = _check_out_dir(args.out) if args.out else None
-    result = api.run(config, left, center, right, backend=args.backend)
+    result = api.run(config, left, center, right, backend=args.backend,
+                     **_backend_options(args))
     if out is not None:
         result.save(out, center)
     if args.json:
@@ -190,9 +212,14 @@ def cmd_run(args):
         print(f"  matched pixels: {result.matched_pixels} "
               f"({result.multi_pixels} multi-match)")
         print(f"  nearest object: {_describe(result)}")
+        gateware = result.extra.get("stages_in_gateware")
+        if gateware:
+            print(f"  in gateware: {', '.join(gateware)} ({result.extra['cycles']} cycles)")
         if out is not None:
             print(f"  wrote {out}/ (maps as .npy, disparity.png, edges.png, histogram.png, "
                   f"result.json)")
+        if args.vcd is not None:
+            print(f"  wrote {args.vcd} and {Path(args.vcd).with_suffix('.gtkw')}")
     return 0
 
 
@@ -202,8 +229,10 @@ def cmd_demo(args):
     config = _make_config(args)
     spec = _scene_spec(args)
     out = _check_out_dir(args.out) if args.out else None
+    options = _backend_options(args)
     scene = render_scene(config, spec)
-    result = api.run(config, scene.left, scene.center, scene.right, backend=args.backend)
+    result = api.run(config, scene.left, scene.center, scene.right, backend=args.backend,
+                     **options)
     if out is not None:
         write_scene(scene, out)
         result.save(out, scene.center)

@@ -17,7 +17,8 @@ from ..hdl.tables import distance_table, gradient_table, lateral_limit_table, pr
 
 __all__ = [
     "column_sums", "gradient", "thin", "segment_filter", "features", "widen", "match",
-    "histogram", "window_histogram", "nearest_peak", "PeakResult", "ModelResult", "run_model",
+    "histogram", "window_histogram", "nearest_peak", "PeakResult", "ModelResult", "stereo",
+    "run_model",
     "NO_MATCH", "CAMERAS",
 ]
 
@@ -281,6 +282,21 @@ class ModelResult:
         return int(distance_table(self.config)[self.peak.disparity]) if self.peak.found else 0
 
 
+def stereo(config, segments):
+    """Matching and post filtering (§4.3, §4.1) of the three cameras' segment maps.
+
+    ``segments`` is ``{"left" | "center" | "right": (positive, negative)}``. Returns
+    ``(maps, peak)``: ``maps`` holds ``disparity``, ``multi``, ``histogram`` and
+    ``windowed_histogram``; ``peak`` is the :class:`PeakResult`.
+    """
+    disparity, multi = match(segments["right"], segments["center"], segments["left"], config)
+    hist = histogram(disparity, config)
+    windowed = window_histogram(hist, config)
+    maps = {"disparity": disparity, "multi": multi, "histogram": hist,
+            "windowed_histogram": windowed}
+    return maps, nearest_peak(hist, windowed, config)
+
+
 def run_model(config, left, center, right, table=None):
     """Run a triplet of ``uint8`` images through every stage of the model.
 
@@ -303,8 +319,6 @@ def run_model(config, left, center, right, table=None):
                 stage, polarity = key.split("_")
                 maps[f"{stage}_{name}_{polarity}"] = value
         segments[name] = (f["segments_pos"], f["segments_neg"])
-    disparity, multi = match(segments["right"], segments["center"], segments["left"], config)
-    hist = histogram(disparity, config)
-    windowed = window_histogram(hist, config)
-    maps.update(disparity=disparity, multi=multi, histogram=hist, windowed_histogram=windowed)
-    return ModelResult(config, maps, nearest_peak(hist, windowed, config))
+    tail, peak = stereo(config, segments)
+    maps.update(tail)
+    return ModelResult(config, maps, peak)

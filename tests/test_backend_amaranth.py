@@ -1,0 +1,111 @@
+"""The amaranth backend: the gateware's feature stages in the simulator, through API and CLI."""
+
+import json
+import re
+
+import cv2
+import numpy as np
+import pytest
+
+from trinocular.sim import api
+from trinocular.sim.result import MAP_DTYPES
+
+from conftest import SMALL
+from test_cli import assert_one_line_error, trinocular
+
+FEATURE_MAPS = [name for name in MAP_DTYPES if name.split("_")[0] in ("gradient", "edges",
+                                                                       "segments")]
+
+
+@pytest.fixture(scope="module")
+def tsukuba_files(tmp_path_factory, small_images):
+    out = tmp_path_factory.mktemp("tsukuba_small")
+    paths = []
+    for camera, image in zip(("left", "center", "right"), small_images["tsukuba"]):
+        cv2.imwrite(str(out / f"{camera}.png"), image)
+        paths.append(out / f"{camera}.png")
+    return paths
+
+
+@pytest.fixture(scope="module")
+def runs(tsukuba_files, tmp_path_factory):
+    """`trinocular run` on the same small triplet with both backends, and a VCD."""
+    out = tmp_path_factory.mktemp("runs")
+    procs = {}
+    for backend in ("numpy", "amaranth"):
+        extra = ["--vcd", out / "features.vcd"] if backend == "amaranth" else []
+        procs[backend] = trinocular("run", *tsukuba_files, "--max-disparity", "8",
+                                    "--backend", backend, "--out", out / backend, *extra)
+        assert procs[backend].returncode == 0, procs[backend].stderr
+    return out, procs
+
+
+def test_api_result_equals_the_model(small_images):
+    left, center, right = small_images["road"]
+    reference = api.run(SMALL, left, center, right, backend="numpy")
+    result = api.run(SMALL, left, center, right, backend="amaranth")
+    assert result.maps.keys() == reference.maps.keys()
+    for name, expected in reference.maps.items():
+        np.testing.assert_array_equal(result.maps[name], expected, err_msg=name)
+        assert result.maps[name].dtype == expected.dtype, name
+    assert (result.found, result.nearest_disparity, result.peak_count) == (
+        reference.found, reference.nearest_disparity, reference.peak_count)
+    assert reference.matched_pixels > 0
+    assert result.extra["stages_in_gateware"] == ["gradient", "thinning", "segment_filter"]
+
+
+def test_cli_writes_the_same_maps_as_numpy(runs):
+    out, _ = runs
+    for name in MAP_DTYPES:
+        a = np.load(out / "amaranth" / f"{name}.npy")
+        b = np.load(out / "numpy" / f"{name}.npy")
+        np.testing.assert_array_equal(a, b, err_msg=name)
+        assert a.dtype == b.dtype
+    assert any(np.load(out / "numpy" / f"{name}.npy").any() for name in FEATURE_MAPS)
+
+
+def test_result_json_says_what_ran_in_gateware(runs):
+    out, procs = runs
+    result = json.loads((out / "amaranth" / "result.json").read_text())
+    reference = json.loads((out / "numpy" / "result.json").read_text())
+    assert result["backend"] == "amaranth"
+    assert result["stages_in_gateware"] == ["gradient", "thinning", "segment_filter"]
+    assert reference["stages_in_gateware"] == [] and reference["cycles"] is None
+    pixels = SMALL.width * SMALL.height
+    assert pixels < result["cycles"] < pixels + 4 * SMALL.width
+    for key in ("nearest_disparity", "found", "peak_count", "matched_pixels", "multi_pixels"):
+        assert result[key] == reference[key], key
+    assert "in gateware: gradient, thinning, segment_filter" in procs["amaranth"].stdout
+
+
+def test_vcd_holds_the_ports_under_readable_names(runs):
+    out, _ = runs
+    vcd = (out / "features.vcd").read_text()
+    scopes = re.findall(r"\$scope module (\S+) \$end", vcd)
+    variables = set(re.findall(r"\$var \S+ \d+ \S+ (\S+) \$end", vcd))
+    for scope in ("left", "center", "right", "gradient", "rom", "thinning", "segments"):
+        assert scope in scopes, scope
+    for port in ("i", "o", "gradient", "edges"):
+        assert f"{port}__valid" in variables, port
+    for field in (r"\i__payload.data", r"\gradient__payload.data", r"\edges__payload.data.pos",
+                  r"\o__payload.data.pos", r"\o__payload.data.neg", r"\o__payload.first"):
+        assert field in variables, field
+    assert int(re.findall(r"^#(\d+)", vcd, re.M)[-1]) > 0      # time advanced: values recorded
+    # The GTKWave save file shows every camera's ports, under the same plain names.
+    gtkw = (out / "features.gtkw").read_text()
+    assert "features.vcd" in gtkw
+    for camera in ("left", "center", "right"):
+        for name in ("i__valid", r"\i__payload.data[7:0]", "o__valid", r"\o__payload.data.pos"):
+            assert f"bench.top.{camera}.{name}" in gtkw, (camera, name)
+    assert "$" not in "".join(line for line in gtkw.splitlines() if line.startswith("bench."))
+
+
+def test_vcd_needs_a_gateware_backend(tsukuba_files, tmp_path):
+    proc = trinocular("run", *tsukuba_files, "--max-disparity", "8", "--vcd", tmp_path / "x.vcd")
+    assert_one_line_error(proc, "--vcd needs a gateware backend")
+
+
+def test_vcd_folder_must_exist(tsukuba_files, tmp_path):
+    proc = trinocular("run", *tsukuba_files, "--max-disparity", "8", "--backend", "amaranth",
+                      "--vcd", tmp_path / "missing" / "x.vcd")
+    assert_one_line_error(proc, "no such directory")
