@@ -7,7 +7,7 @@ cannot drift apart.
 
 from dataclasses import asdict, dataclass, fields, replace
 
-__all__ = ["StereoConfig", "MAX_SIZE"]
+__all__ = ["StereoConfig", "MAX_SIZE", "require_config"]
 
 #: Largest frame side the address counters are sized for.
 MAX_SIZE = 4096
@@ -194,3 +194,10 @@ class StereoConfig:
         if data.get("roi") is not None:
             data["roi"] = tuple(data["roi"])
         return cls(**data)
+
+
+def require_config(config):
+    """What a component taking a configuration checks first (``TypeError`` if it is not one)."""
+    if not isinstance(config, StereoConfig):
+        raise TypeError(f"Configuration must be a StereoConfig, not {config!r}")
+    return config

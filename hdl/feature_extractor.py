@@ -4,7 +4,7 @@ from amaranth.hdl import Module, Mux, Signal, signed
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
-from .config import StereoConfig
+from .config import require_config
 from .gradient import Gradient
 from .raster import EDGE_LAYOUT, input_layout, raster_signature
 from .segment_filter import SegmentFilter
@@ -56,9 +56,7 @@ class FeatureExtractor(wiring.Component):
     """
 
     def __init__(self, config, *, table=None):
-        if not isinstance(config, StereoConfig):
-            raise TypeError(f"Configuration must be a StereoConfig, not {config!r}")
-        self._config = config
+        self._config = require_config(config)
         self._gradient = Gradient(config.width, config.height,
                                   gradient_table(config) if table is None else table)
         self._thinning = Thinning(config.width, config.height, config.gradient_threshold)
