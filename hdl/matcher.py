@@ -1,0 +1,461 @@
+"""Stereo matching: feature storage, centre widening, the AND3 gates, D / V / M (§4.3, figure 1)."""
+
+from amaranth.hdl import Cat, Elaboratable, Module, Mux, Signal
+from amaranth.lib import data, memory, stream, wiring
+from amaranth.lib.wiring import In, Out
+
+from .config import require_config
+from .raster import EDGE_LAYOUT, input_layout, raster_signature
+
+__all__ = ["Matcher", "match_layout", "column_disparities"]
+
+#: Frame numbers wrap at this many bits; cameras may be at most half of it apart.
+FRAME_BITS = 8
+
+
+def match_layout(config):
+    """Payload of the D / V / M map stream: ``disparity``, ``match`` (V), ``multi`` (M), ``first``.
+
+    ``disparity`` is meaningful where ``match`` is set (the model writes −1 elsewhere).
+    """
+    return data.StructLayout({
+        "disparity": range(config.max_disparity + 1),
+        "match": 1,
+        "multi": 1,
+        "first": 1,
+    })
+
+
+def column_disparities(config, x):
+    """How many disparities column ``x`` is matched at: ``d = 0 … min(x, W−1−x, Dmax)``."""
+    return min(x, config.width - 1 - x, config.max_disparity) + 1
+
+
+class _Store(Elaboratable):
+    """One camera's segment bits of one frame, as words of ``lanes`` rows × 2 polarities.
+
+    Word ``g · W + x`` holds rows ``g · lanes … g · lanes + lanes − 1`` of column ``x``. The
+    camera's raster stream is written one pixel at a time (one lane of a word). With ``widen``,
+    the stored value is the centre's widened ``C'(y, x) = C(y, x−1) | C(y, x) | C(y, x+1)``:
+    pixel ``x`` writes column ``x − 1``, and the last column of a row is written in the cycle
+    after the row's last pixel, when the port is free (the next pixel, if any, is in column 0
+    and writes nothing).
+    """
+
+    def __init__(self, config, widen, read_ports):
+        self._config = config
+        self._widen = widen
+        self._read_ports = read_ports
+        groups = config.height // config.lanes
+        self.word = data.ArrayLayout(EDGE_LAYOUT, config.lanes)
+        self.depth = groups * config.width
+        self.i = raster_signature(input_layout(EDGE_LAYOUT)).flip().create()
+        self.capture = Signal()      # in: take the frame that starts now (its `first` pixel)
+        self.frame = Signal(FRAME_BITS)  # out: number of the frame this camera is sending
+        self.groups = Signal(range(groups + 1))  # out: complete groups of the captured frame
+        self.memory = memory.Memory(shape=self.word, depth=self.depth, init=[])
+        self.reads = [self.memory.read_port() for _ in range(read_ports)]
+
+    def elaborate(self, platform):
+        m = Module()
+        c = self._config
+        width, lanes = c.width, c.lanes
+        m.submodules.memory = self.memory
+        write = self.memory.write_port(granularity=1)
+
+        x = Signal(range(width))
+        lane = Signal(range(lanes))
+        base = Signal(range(self.depth + width))  # g · W of the current row
+        capturing = Signal()
+        pixel = self.i.payload.data
+        with m.If(self.i.valid):
+            with m.If(self.i.payload.first):
+                m.d.sync += [self.frame.eq(self.frame + 1), x.eq(1), lane.eq(0), base.eq(0),
+                             capturing.eq(self.capture)]
+                with m.If(self.capture):
+                    m.d.sync += self.groups.eq(0)
+            with m.Elif(x == width - 1):
+                m.d.sync += [x.eq(0), lane.eq(Mux(lane == lanes - 1, 0, lane + 1))]
+                with m.If(lane == lanes - 1):
+                    m.d.sync += base.eq(base + width)
+            with m.Else():
+                m.d.sync += x.eq(x + 1)
+        # Position of the incoming pixel (the registers hold the next one's, except at `first`).
+        px = Mux(self.i.payload.first, 0, x)
+        plane = Mux(self.i.payload.first, 0, lane)
+        pbase = Mux(self.i.payload.first, 0, base)
+        taking = self.i.valid & Mux(self.i.payload.first, self.capture, capturing)
+        row_end = Signal()  # the incoming pixel ends a row, and so perhaps a group
+        m.d.comb += row_end.eq(taking & (px == width - 1))
+
+        if not self._widen:
+            m.d.comb += [
+                write.addr.eq(pbase + px),
+                write.data.eq(Cat(*[pixel] * lanes)),
+                write.en.eq(Mux(taking, 1 << plane, 0)),
+            ]
+            with m.If(row_end & (plane == lanes - 1)):
+                m.d.sync += self.groups.eq(self.groups + 1)
+            return m
+
+        # Widening on write: C(x−2), C(x−1) of this row in registers.
+        before_1 = Signal(EDGE_LAYOUT)
+        before_2 = Signal(EDGE_LAYOUT)
+        with m.If(taking):
+            m.d.sync += [before_1.eq(Mux(px == width - 1, 0, pixel)),
+                         before_2.eq(Mux(px == width - 1, 0, before_1))]
+        widened = Signal(EDGE_LAYOUT)
+        m.d.comb += widened.eq(before_2.as_value() | before_1.as_value() | pixel.as_value())
+        pending = Signal()            # C'(y, W−1) is still to be written, from these:
+        pending_value = Signal(EDGE_LAYOUT)
+        pending_addr = Signal.like(write.addr)
+        pending_lane = Signal(range(lanes))
+        pending_ends_group = Signal()
+        m.d.sync += pending.eq(row_end)
+        with m.If(row_end):
+            m.d.sync += [
+                pending_value.eq(before_1.as_value() | pixel.as_value()),
+                pending_addr.eq(pbase + px),
+                pending_lane.eq(plane),
+                pending_ends_group.eq(plane == lanes - 1),
+            ]
+        with m.If(pending):
+            m.d.comb += [
+                write.addr.eq(pending_addr),
+                write.data.eq(Cat(*[pending_value] * lanes)),
+                write.en.eq(1 << pending_lane),
+            ]
+            with m.If(pending_ends_group):
+                m.d.sync += self.groups.eq(self.groups + 1)
+        with m.Else():
+            m.d.comb += [
+                write.addr.eq(pbase + px - 1),
+                write.data.eq(Cat(*[widened] * lanes)),
+                write.en.eq(Mux(taking & (px != 0), 1 << plane, 0)),
+            ]
+        return m
+
+
+class Matcher(wiring.Component):
+    """Dual matching of three cameras' segment maps with three-input AND gates (§4.3).
+
+    For every pixel and every disparity ``d = 0 … Dmax`` with ``d ≤ x ≤ W−1−d``:
+    ``hit_d(y, x) = OR over polarity of R(y, x−d) & C'(y, x) & L(y, x+d)``, ``C'`` the centre's
+    segments widened to three pixels. ``D`` is the largest ``d`` that hit, ``V`` that one did,
+    ``M`` that more than one did: :func:`trinocular.sim.model.match`.
+
+    **Storage.** Each camera's segment stream is written into a frame store of
+    ``H/lanes × W`` words of ``lanes`` rows × 2 polarities (the centre's widened on the way in),
+    ``2 · W · H`` bits per camera. A frame is taken only whole, and only when the matcher is
+    idle (``ready``): the cameras number their frames, and all three take the same number, the
+    first that none of them has started, so frames are never mixed even if the cameras are
+    out of step by part of a frame.
+
+    **Schedule.** Row group by row group (``lanes`` rows, 2 · ``lanes`` AND3 gates per
+    disparity), as soon as all three cameras have delivered the group; within a group, column
+    by column ``x = 0 … W−1``; within a column, disparities from the largest valid one down,
+    ``parallel_disparities`` (``P``) of them per cycle. The descending order makes a pixel's
+    first hit its final ``D``. Cycles of matching per group::
+
+        S = Σ_x ceil(n(x) / P),   n(x) = min(x, W−1−x, Dmax) + 1
+
+    which for ``P = 1`` is ``Σ_d (W − 2d)``; per frame ``(H / lanes) · S``: 496 640 for the
+    paper's 256 × 256, Dmax 96, 8 lanes (:attr:`matching_cycles_per_frame`). A group's results
+    go to one of two banks of ``W`` words × ``lanes`` pixels of D / V / M, from which they leave
+    in raster order while the next group is matched, one pixel per cycle when ``o`` is ready.
+    With the features already stored and ``o`` always ready, a frame takes
+    :attr:`cycles_per_frame` cycles from the start of matching to its last output.
+
+    Parameters
+    ----------
+    config : StereoConfig
+        Size, ``max_disparity``, ``lanes``, ``parallel_disparities``.
+
+    Members
+    -------
+    left, center, right : In(raster stream of :data:`~trinocular.hdl.raster.EDGE_LAYOUT`)
+        Each camera's segment bits, one element per pixel, ``first`` on pixel ``(0, 0)``
+        (what :class:`~trinocular.hdl.feature_extractor.FeatureExtractor` sends). Always ready.
+    o : Out(stream of :func:`match_layout`)
+        D / V / M of every pixel of each frame taken, in raster order; back-pressure allowed.
+    ready : Out(1)
+        The matcher will take the next frame that starts (it is idle).
+    frame : Out(8)
+        Number of the frame taken (or about to be): the cameras' frames count from 1 after
+        reset, modulo 256.
+    busy : Out(1)
+        A cycle of matching: the AND gates evaluate ``lanes`` rows at ``P`` disparities.
+    hold : In(1)
+        Do not take a new frame (the post filter is still busy with the last one).
+
+    Raises
+    ------
+    TypeError
+        ``config`` is not a :class:`StereoConfig`.
+    """
+
+    def __init__(self, config):
+        self._config = require_config(config)
+        segments = In(raster_signature(input_layout(EDGE_LAYOUT)))
+        super().__init__({
+            "left": segments,
+            "center": segments,
+            "right": segments,
+            "o": Out(stream.Signature(match_layout(config))),
+            "ready": Out(1),
+            "frame": Out(FRAME_BITS),
+            "busy": Out(1),
+            "hold": In(1),
+        })
+
+    @property
+    def config(self):
+        return self._config
+
+    @property
+    def groups(self):
+        """Row groups per frame, ``H / lanes``."""
+        return self._config.height // self._config.lanes
+
+    @property
+    def matching_cycles_per_group(self):
+        """``S = Σ_x ceil(n(x) / P)``: cycles of matching per row group."""
+        c = self._config
+        p = c.parallel_disparities
+        return sum(-(-column_disparities(c, x) // p) for x in range(c.width))
+
+    @property
+    def matching_cycles_per_frame(self):
+        """``(H / lanes) · S``: cycles of matching per frame (``busy`` high)."""
+        return self.groups * self.matching_cycles_per_group
+
+    @property
+    def cycles_per_frame(self):
+        """Cycles from the first cycle of matching to the frame's last output.
+
+        With the features stored and ``o`` always ready: each group is matched in ``S`` cycles
+        and leaves in ``R = lanes · W``; a group's matching waits for the bank of the group two
+        before it to be emptied, so the frame takes ``S + (G − 1) · max(S, R) + R + 2``
+        (one cycle for the memory read of the gates, one for the output register).
+        """
+        s = self.matching_cycles_per_group
+        r = self._config.lanes * self._config.width
+        return s + (self.groups - 1) * max(s, r) + r + 2
+
+    @property
+    def memory_bits(self):
+        """Bits of memory: three frame stores and two result banks."""
+        c = self._config
+        bits = c.max_disparity.bit_length() + 2
+        return 3 * 2 * c.width * c.height + 2 * c.width * c.lanes * bits
+
+    def elaborate(self, platform):
+        m = Module()
+        c = self._config
+        width, lanes, p, dmax = c.width, c.lanes, c.parallel_disparities, c.max_disparity
+        groups = self.groups
+        layout = match_layout(c)
+        d_shape = layout["disparity"].shape
+
+        stores = {
+            "left": _Store(c, widen=False, read_ports=p),
+            "center": _Store(c, widen=True, read_ports=1),
+            "right": _Store(c, widen=False, read_ports=p),
+        }
+        for name, store in stores.items():
+            m.submodules[f"{name}_store"] = store
+            m.d.comb += [
+                store.i.valid.eq(getattr(self, name).valid),
+                store.i.payload.eq(getattr(self, name).payload),
+            ]
+
+        # --- taking a frame: all three cameras take frame number `target` -----------------
+        idle = Signal(init=1)          # no frame taken, or the last one has left completely
+        armed = Signal()               # `target` is set; the cameras take it when it starts
+        target = Signal(FRAME_BITS)
+        taken = {name: Signal(name=f"taken_{name}") for name in stores}
+
+        def ahead(a, b):  # frame number a is b or later (numbers wrap)
+            return (a - b)[FRAME_BITS - 1] == 0
+
+        newest = Signal(FRAME_BITS)
+        fl, fc, fr = (stores[n].frame for n in ("left", "center", "right"))
+        m.d.comb += newest.eq(Mux(ahead(fl, fc), Mux(ahead(fl, fr), fl, fr),
+                                  Mux(ahead(fc, fr), fc, fr)))
+        m.d.comb += self.ready.eq(idle & ~self.hold)
+        # The frame to take: once armed, `target`; in the cycle of arming already the same
+        # number, so that a camera starting a frame in that very cycle takes it.
+        wanted = Signal(FRAME_BITS)
+        m.d.comb += wanted.eq(Mux(armed, target, newest + 1))
+        taking = Signal()
+        m.d.comb += taking.eq(armed | self.ready)
+        with m.If(self.ready & ~armed):
+            m.d.sync += [target.eq(newest + 1), armed.eq(1)]
+        for name, store in stores.items():
+            port = getattr(self, name)
+            starts = (port.valid & port.payload.first & taking & ~taken[name] &
+                      ((store.frame + 1)[:FRAME_BITS] == wanted))
+            m.d.comb += store.capture.eq(starts)
+            with m.If(starts):
+                m.d.sync += taken[name].eq(1)
+        with m.If(armed & taken["left"] & taken["center"] & taken["right"]):
+            m.d.sync += [idle.eq(0), armed.eq(0)]
+            m.d.sync += [t.eq(0) for t in taken.values()]
+        m.d.comb += self.frame.eq(target)
+
+        available = Signal(range(groups + 1))  # groups delivered by all three cameras
+        gl, gc, gr = (stores[n].groups for n in ("left", "center", "right"))
+        m.d.comb += available.eq(Mux(gl < gc, Mux(gl < gr, gl, gr), Mux(gc < gr, gc, gr)))
+
+        # --- result banks: two groups of D / V / M ----------------------------------------
+        pixel = data.StructLayout({"disparity": d_shape, "match": 1, "multi": 1})
+        banks = memory.Memory(shape=data.ArrayLayout(pixel, lanes), depth=2 * width, init=[])
+        m.submodules.banks = banks
+        bank_write = banks.write_port()
+        bank_read = banks.read_port()
+        full = Signal(2)               # bank b holds a matched group not yet sent
+
+        # --- stage A: addresses --------------------------------------------------------------
+        running = Signal()             # matching the frame taken
+        group = Signal(range(groups + 1))
+        base = Signal(range(groups * width + 1))
+        x = Signal(range(width))
+        top = Signal(d_shape)          # the largest disparity of this cycle's block
+        columns = Signal(range(dmax + 2))  # n(x) = min(x, W−1−x, Dmax) + 1
+        nearer = Signal(range(width))      # min(x, W−1−x)
+        m.d.comb += [
+            nearer.eq(Mux(x < width - 1 - x, x, width - 1 - x)),
+            columns.eq(Mux(nearer < dmax, nearer, dmax) + 1),
+        ]
+
+        bank = group[0]
+        go = Signal()
+        m.d.comb += go.eq(running & (group < available) & ~full.bit_select(bank, 1))
+        m.d.comb += self.busy.eq(go)
+
+        reads_r = stores["right"].reads
+        reads_l = stores["left"].reads
+        read_c = stores["center"].reads[0]
+        disparities = [Signal(range(-p, dmax + 1), name=f"d_{k}") for k in range(p)]
+        for k, d in enumerate(disparities):
+            m.d.comb += [
+                d.eq(Cat(top, 0).as_signed() - k),
+                reads_r[k].addr.eq(base + x - d),   # R(x − d)
+                reads_l[k].addr.eq(base + x + d),   # L(x + d)
+                reads_r[k].en.eq(go),
+                reads_l[k].en.eq(go),
+            ]
+        m.d.comb += [read_c.addr.eq(base + x), read_c.en.eq(go)]
+
+        # Stage B's view of this cycle (registered with the reads).
+        b_valid = Signal()
+        b_first = Signal()   # first block of the column
+        b_last = Signal()    # last block of the column
+        b_last_column = Signal()
+        b_x = Signal.like(x)
+        b_bank = Signal()
+        b_d = [Signal.like(d, name=f"b_d_{k}") for k, d in enumerate(disparities)]
+        m.d.sync += b_valid.eq(go)
+        with m.If(go):
+            m.d.sync += [
+                b_first.eq(top == columns - 1),
+                b_last.eq(top < p),
+                b_last_column.eq(x == width - 1),
+                b_x.eq(x),
+                b_bank.eq(bank),
+                *[bd.eq(d) for bd, d in zip(b_d, disparities)],
+            ]
+            with m.If(top < p):          # the column's last block
+                with m.If(x == width - 1):
+                    m.d.sync += [x.eq(0), base.eq(base + width), group.eq(group + 1)]
+                    # The first column of every group matches d = 0 only.
+                    m.d.sync += top.eq(0)
+                with m.Else():
+                    next_columns = Mux(x + 1 < dmax, x + 1, dmax) + 1
+                    m.d.sync += [x.eq(x + 1),
+                                 top.eq(Mux(width - 2 - x < next_columns - 1,
+                                            width - 2 - x, next_columns - 1))]
+            with m.Else():
+                m.d.sync += top.eq(top - p)
+        with m.If(idle & armed & taken["left"] & taken["center"] & taken["right"]):
+            m.d.sync += [running.eq(1), group.eq(0), base.eq(0), x.eq(0), top.eq(0)]
+        with m.If(go & (top < p) & (x == width - 1) & (group == groups - 1)):
+            m.d.sync += running.eq(0)
+
+        # --- stage B: the AND3 gates and the D / V / M registers of the column -------------
+        centre = read_c.data
+        state = [Signal(pixel, name=f"column_{lane}") for lane in range(lanes)]
+        result = [Signal(pixel, name=f"result_{lane}") for lane in range(lanes)]
+        for lane in range(lanes):
+            hits = []
+            for k in range(p):
+                r = reads_r[k].data[lane].as_value()
+                l_ = reads_l[k].data[lane].as_value()
+                gate = (r & centre[lane].as_value() & l_).any()  # OR over polarity
+                hits.append(gate & (b_d[k] >= 0))
+            old = Signal(pixel, name=f"old_{lane}")
+            m.d.comb += old.eq(Mux(b_first, 0, state[lane]))
+            # Descending d: the first hit of the block is its largest d (§4.3: keep nearest).
+            first_hit = b_d[p - 1]
+            for k in reversed(range(p)):
+                first_hit = Mux(hits[k], b_d[k], first_hit)
+            count = sum(hits) + old.match
+            m.d.comb += [
+                result[lane].match.eq(old.match | Cat(*hits).any()),
+                result[lane].disparity.eq(Mux(old.match, old.disparity, first_hit)),
+                result[lane].multi.eq(old.multi | (count > 1)),
+            ]
+            with m.If(b_valid):
+                m.d.sync += state[lane].eq(result[lane])
+        m.d.comb += [
+            bank_write.addr.eq(b_bank * width + b_x),
+            bank_write.en.eq(b_valid & b_last),
+            bank_write.data.eq(Cat(*[r.as_value() for r in result])),
+        ]
+        set_full = Signal(2)
+        with m.If(b_valid & b_last & b_last_column):
+            m.d.comb += set_full.eq(1 << b_bank)
+
+        # --- output: the banks in raster order ----------------------------------------------
+        out_group = Signal(range(groups + 1))
+        out_lane = Signal(range(lanes))
+        out_x = Signal(range(width))
+        out_bank = out_group[0]
+        lane_shown = Signal(range(lanes))
+        first_shown = Signal()
+        advance = Signal()
+        clear_full = Signal(2)
+        has_next = Signal()
+        m.d.comb += [
+            advance.eq(~self.o.valid | self.o.ready),
+            has_next.eq(~idle & (out_group < groups) & full.bit_select(out_bank, 1)),
+            bank_read.addr.eq(out_bank * width + out_x),
+            bank_read.en.eq(advance),
+        ]
+        with m.If(advance):
+            m.d.sync += self.o.valid.eq(has_next)
+            with m.If(has_next):
+                m.d.sync += [lane_shown.eq(out_lane),
+                             first_shown.eq((out_group == 0) & (out_lane == 0) & (out_x == 0))]
+                with m.If(out_x == width - 1):
+                    m.d.sync += out_x.eq(0)
+                    with m.If(out_lane == lanes - 1):
+                        m.d.sync += [out_lane.eq(0), out_group.eq(out_group + 1)]
+                        m.d.comb += clear_full.eq(1 << out_bank)
+                    with m.Else():
+                        m.d.sync += out_lane.eq(out_lane + 1)
+                with m.Else():
+                    m.d.sync += out_x.eq(out_x + 1)
+        m.d.sync += full.eq((full | set_full) & ~clear_full)
+        shown = Signal(pixel)
+        m.d.comb += shown.eq(bank_read.data.as_value().word_select(lane_shown, pixel.size))
+        m.d.comb += [
+            self.o.payload.disparity.eq(shown.disparity),
+            self.o.payload.match.eq(shown.match),
+            self.o.payload.multi.eq(shown.multi),
+            self.o.payload.first.eq(first_shown),
+        ]
+        # The frame is done when its last pixel has been taken from `o`.
+        with m.If(~idle & (out_group == groups) & (~self.o.valid | self.o.ready)):
+            m.d.sync += [idle.eq(1), out_group.eq(0)]
+        return m

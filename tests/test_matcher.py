@@ -1,0 +1,124 @@
+"""Matcher: feature storage, widening, AND3 gates, D / V / M; bit-exact with model.match."""
+
+import numpy as np
+import pytest
+
+from trinocular.hdl.config import StereoConfig
+from trinocular.hdl.matcher import Matcher
+from trinocular.sim import model
+from trinocular.sim.drive import run_matcher
+
+from conftest import SMALL
+
+CAMERAS = ("left", "center", "right")
+WIDE = StereoConfig(width=64, height=32, max_disparity=12)
+
+
+def random_frame(config, rng, density):
+    return {camera: (rng.random((config.height, config.width)) < density,
+                     rng.random((config.height, config.width)) < density)
+            for camera in CAMERAS}
+
+
+def image_frame(triplet, config=SMALL):
+    """The model's segment maps of an image triplet."""
+    frame = {}
+    for camera, image in zip(CAMERAS, triplet):
+        f = model.features(image, config)
+        frame[camera] = (f["segments_pos"], f["segments_neg"])
+    return frame
+
+
+def assert_matches(config, frames, taken):
+    for number, disparity, multi in taken:
+        frame = frames[number - 1]
+        ref_d, ref_m = model.match(frame["right"], frame["center"], frame["left"], config)
+        np.testing.assert_array_equal(disparity, ref_d, err_msg=f"frame {number} D")
+        np.testing.assert_array_equal(multi, ref_m, err_msg=f"frame {number} M")
+
+
+@pytest.mark.parametrize("config", [
+    SMALL,
+    SMALL.replace(lanes=4, parallel_disparities=2),
+    SMALL.replace(lanes=3, parallel_disparities=3),
+    WIDE,
+    WIDE.replace(parallel_disparities=2),
+    WIDE.replace(lanes=16, parallel_disparities=5),
+], ids=["32x24-l8-p1", "32x24-l4-p2", "32x24-l3-p3", "64x32-l8-p1", "64x32-l8-p2",
+        "64x32-l16-p5"])
+def test_equals_the_model_on_random_edges(config):
+    rng = np.random.default_rng(config.lanes * 10 + config.parallel_disparities)
+    frames = [random_frame(config, rng, 0.25), random_frame(config, rng, 0.45)]
+    taken, busy, span = run_matcher(config, frames)
+    assert [number for number, _, _ in taken] == [1, 2]
+    assert_matches(config, frames, taken)
+    assert any(d.max() > 0 for _, d, _ in taken) and any(m.any() for _, _, m in taken)
+    dut = Matcher(config)
+    assert busy == 2 * dut.matching_cycles_per_frame
+
+
+@pytest.mark.parametrize("kind", ["road", "tsukuba"])
+def test_equals_the_model_on_images(small_images, kind):
+    frames = [image_frame(small_images[kind])]
+    taken, _, _ = run_matcher(SMALL, frames)
+    assert_matches(SMALL, frames, taken)
+    assert (taken[0][1] >= 0).sum() > 10
+
+
+def test_road_scene_matches_at_the_vehicle_disparity(small_images):
+    # The crop's vehicle is 30 m away: d = 6.4; most matched pixels say 6.
+    frames = [image_frame(small_images["road"])]
+    (_, disparity, _), = run_matcher(SMALL, frames)[0]
+    values, counts = np.unique(disparity[disparity >= 0], return_counts=True)
+    assert values[np.argmax(counts)] == 6
+
+
+def test_gaps_and_back_pressure(small_images):
+    rng = np.random.default_rng(8)
+    config = SMALL.replace(parallel_disparities=2)
+    frames = [random_frame(config, rng, 0.3), image_frame(small_images["tsukuba"])]
+    taken, busy, _ = run_matcher(config, frames, gaps=0.3, stalls=0.4, seed=3)
+    assert [number for number, _, _ in taken] == [1, 2]
+    assert_matches(config, frames, taken)
+    assert busy == 2 * Matcher(config).matching_cycles_per_frame
+
+
+def test_cameras_out_of_step_never_mix_frames():
+    # Free-running cameras, the left one 200 cycles late, the right one 50: the matcher takes
+    # some frames whole, all three cameras the same one, and drops the rest.
+    rng = np.random.default_rng(4)
+    frames = [random_frame(SMALL, rng, 0.35) for _ in range(4)]
+    taken, _, _ = run_matcher(SMALL, frames, delays={"left": 200, "center": 0, "right": 50})
+    assert 1 <= len(taken) < 4
+    assert_matches(SMALL, frames, taken)
+
+
+@pytest.mark.parametrize("config", [SMALL, WIDE, SMALL.replace(lanes=4, parallel_disparities=2)],
+                         ids=["32x24", "64x32", "32x24-l4-p2"])
+def test_cycles_per_frame_are_the_documented_formula(config):
+    rng = np.random.default_rng(2)
+    taken, busy, span = run_matcher(config, [random_frame(config, rng, 0.3)])
+    dut = Matcher(config)
+    p = config.parallel_disparities
+    s = sum(-(-(min(x, config.width - 1 - x, config.max_disparity) + 1) // p)
+            for x in range(config.width))
+    assert dut.matching_cycles_per_group == s
+    assert busy == dut.matching_cycles_per_frame == (config.height // config.lanes) * s
+    assert span == dut.cycles_per_frame
+
+
+def test_the_papers_cycle_count():
+    # §4.3 / DESIGN.md §1.4: 32 row groups · Σ_d (256 − 2d) = 496 640 at 256², Dmax 96, 8 lanes.
+    assert Matcher(StereoConfig()).matching_cycles_per_frame == 496_640
+    # Eight disparities in parallel: 66 560 cycles, within 1.6 % of the cameras' 65 536 pixels.
+    assert Matcher(StereoConfig(parallel_disparities=8)).matching_cycles_per_frame == 66_560
+
+
+def test_memory_bits():
+    # Three 2-bit frame stores and two banks of 8 lanes × (7 + 2) bits per column.
+    assert Matcher(StereoConfig()).memory_bits == 3 * 2 * 256 * 256 + 2 * 256 * 8 * 9
+
+
+def test_config_is_checked():
+    with pytest.raises(TypeError, match=r"^Configuration must be a StereoConfig, not 8$"):
+        Matcher(8)
