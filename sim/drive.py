@@ -14,12 +14,16 @@ from amaranth.hdl import Elaboratable, Module, Shape
 from amaranth.lib import data
 from amaranth.sim import Simulator
 
+from ..hdl.core import CAMERAS, StereoCore
 from ..hdl.feature_extractor import FeatureExtractor
+from ..hdl.matcher import Matcher
+from ..hdl.post_filter import PostFilter
 
 __all__ = [
     "CLOCK_PERIOD", "gap_pattern", "stream_put", "collect", "decoder", "simulate", "raster",
     "run_window_unit",
-    "run_feature_extractors", "FEATURE_PORTS",
+    "run_feature_extractors", "FEATURE_PORTS", "collect_ready", "run_core", "field_reader",
+    "run_matcher", "run_post_filter",
 ]
 
 #: Simulated clock period, seconds (a 100 MHz pixel clock; only VCD time stamps depend on it).
@@ -90,6 +94,24 @@ async def collect(ctx, stream, count, out):
             out.append(raw)
             if len(out) == count:
                 return
+
+
+async def collect_ready(ctx, stream, count, out, stalls=None):
+    """Receive ``count`` raw payloads from a ``stream`` with back-pressure into ``out``.
+
+    ``stalls[k]`` cycles of ``ready`` low come before the ``k``-th element is taken (none after
+    the end of ``stalls``).
+    """
+    k = 0
+    while len(out) < count:
+        if stalls is not None and k < len(stalls) and stalls[k]:
+            ctx.set(stream.ready, 0)
+            await ctx.tick().repeat(int(stalls[k]))
+        ctx.set(stream.ready, 1)
+        raw, = await ctx.tick().sample(stream.payload.as_value()).until(stream.valid)
+        out.append(raw)
+        k += 1
+    ctx.set(stream.ready, 0)
 
 
 def simulate(dut, *testbenches, background=(), vcd=None, traces=()):
@@ -253,3 +275,315 @@ def run_feature_extractors(config, cameras, *, frames=1, gaps=0.0, seed=0, table
                 per_frame[f]["firsts"][stage] = firsts
         maps[name] = per_frame
     return maps, cycles[0]
+
+
+def field_reader(layout, name):
+    """A function from a raw payload integer to the value of field ``name`` of ``layout``."""
+    field = layout[name]
+    shape = Shape.cast(field.shape)
+    offset, mask = field.offset, (1 << shape.width) - 1
+
+    def read(raw):
+        return (raw >> offset) & mask
+    return read
+
+
+def _maps_of(raw, config, layout):
+    """Raw D / V / M payloads of one frame to the model's ``(disparity, multi)`` maps."""
+    values = np.array(raw, dtype=np.int64)
+    disparity = field_reader(layout, "disparity")(values)
+    match = field_reader(layout, "match")(values).astype(bool)
+    multi = field_reader(layout, "multi")(values).astype(bool)
+    shape = (config.height, config.width)
+    return (np.where(match, disparity, -1).astype(np.int16).reshape(shape),
+            multi.reshape(shape))
+
+
+def run_core(config, triplets, *, gaps=0.0, stalls=0.0, seed=0, wait_ready=True, features=False,
+             vcd=None, progress=None, max_cycles=None):
+    """Run triplets through the whole :class:`~trinocular.hdl.core.StereoCore`.
+
+    Parameters
+    ----------
+    triplets : list of (left, center, right)
+        The frames each camera sends, in order.
+    gaps, stalls : float
+        Probability of idle cycles before each pixel (per camera), and the fraction of cycles
+        with ``ready`` low on the map stream (back-pressure), seeded by ``seed``.
+    wait_ready : bool
+        Each camera starts a frame only when the core is ready (a frame trigger); otherwise the
+        cameras send their frames back to back and the core drops those it cannot take.
+    features : bool
+        Also collect every camera's gradient, edge and segment maps from inside the core.
+    vcd, progress :
+        As for :func:`run_feature_extractors`; ``max_cycles`` stops a simulation that hangs.
+
+    Returns
+    -------
+    list of dict
+        One per frame the core took, in order: ``frame`` (its number, from 1), ``disparity``
+        (int16, −1 where no match) and ``multi`` maps, ``histogram`` (int64), ``result`` (a dict
+        of the result fields), ``cycles`` (from the frame's first pixel on any camera to
+        ``done``), ``map_cycles`` (from the same to its last pixel on ``o``, inclusive) and,
+        with ``features``, ``features[camera]`` as in
+        :func:`run_feature_extractors`.
+    """
+    for triplet in triplets:
+        for camera, image in zip(CAMERAS, triplet):
+            if np.shape(image) != (config.height, config.width):
+                raise ValueError(f"{camera} image is {np.shape(image)[::-1]}, the "
+                                 f"configuration {config.width}x{config.height}")
+    core = StereoCore(config)
+    pixels = config.width * config.height
+    layout = core.o.payload.shape()
+    first_of = field_reader(layout, "first")
+    clock = [0]
+    started = []            # cycle of each frame's first pixel (on the first camera to send)
+    sent = []
+    pixel_log, histograms, results, map_ends = [], [], [], []
+    feature_log = {camera: {port: [] for port in FEATURE_PORTS} for camera in CAMERAS}
+
+    def producer(k, camera):
+        port = getattr(core, camera)
+        layout_in = port.payload.shape()
+
+        async def run(ctx):
+            for n, triplet in enumerate(triplets):
+                if wait_ready and not ctx.get(core.ready):
+                    await ctx.tick().until(core.ready)
+                elements = raster(triplet[k], layout_in)
+                await stream_put(ctx, port, elements,
+                                 gap_pattern(len(elements), gaps, seed + 17 * n + k))
+            sent.append(camera)
+        return run
+
+    async def finisher(ctx):
+        await ctx.tick()
+        while len(sent) < len(CAMERAS) or not ctx.get(core.ready):
+            await ctx.tick()
+        await ctx.tick().repeat(2)
+
+    async def map_consumer(ctx):
+        # Back-pressure: `ready` low on a seeded random fraction `stalls` of the cycles.
+        rng = np.random.default_rng(seed + 5)
+        pattern = (rng.random(1 << 16) >= stalls).astype(int).tolist() if stalls else [1]
+        k = 0
+        ctx.set(core.o.ready, pattern[0])
+        async for _, _, valid, ready, raw, number in ctx.tick().sample(
+                core.o.valid, core.o.ready, core.o.payload.as_value(), core.frame):
+            if valid and ready:
+                if first_of(raw):
+                    pixel_log.append((number, []))
+                    map_ends.append(None)
+                pixel_log[-1][1].append(raw)
+                map_ends[-1] = clock[0]
+            k += 1
+            ctx.set(core.o.ready, pattern[k % len(pattern)])
+
+    async def result_consumer(ctx):
+        async for _, _, done, result in ctx.tick().sample(core.done, core.result):
+            if done:
+                results.append((clock[0], {
+                    "nearest_disparity": int(result.nearest_disparity),
+                    "found": bool(result.found),
+                    "peak_count": int(result.peak_count),
+                    "distance_cm": int(result.distance_cm),
+                }))
+
+    async def histogram_consumer(ctx):
+        async for _, _, valid, payload in ctx.tick().sample(core.histogram.valid,
+                                                            core.histogram.payload):
+            if valid:
+                if payload.first:
+                    histograms.append([])
+                histograms[-1].append(int(payload.count))
+
+    def feature_consumer(camera, port):
+        stream_ = getattr(core.extractors[camera], port)
+
+        async def run(ctx):
+            async for _, _, valid, raw in ctx.tick().sample(stream_.valid,
+                                                           stream_.payload.as_value()):
+                if valid:
+                    feature_log[camera][port].append(raw)
+        return run
+
+    seen = {camera: 0 for camera in CAMERAS}    # frames started on each camera
+
+    async def counter(ctx):
+        ports = [getattr(core, camera) for camera in CAMERAS]
+        firsts = [port.valid & port.payload.first for port in ports]
+        async for _, _, *starting in ctx.tick().sample(*firsts):
+            for camera, start in zip(CAMERAS, starting):
+                if start:
+                    seen[camera] += 1
+                    if len(started) < seen[camera]:
+                        started.append(clock[0])
+            clock[0] += 1
+            if progress is not None:
+                progress()
+            if max_cycles is not None and clock[0] > max_cycles:
+                raise RuntimeError(f"the stereo core did not finish within {max_cycles} cycles")
+
+    background = [map_consumer, result_consumer, histogram_consumer, counter]
+    if features:
+        background += [feature_consumer(camera, port) for camera in CAMERAS
+                       for port in FEATURE_PORTS]
+    # The save file shows the core's ports and the extractors' inspection ports; every other
+    # signal is in the VCD under its unit (signals a unit shares with its parent appear in the
+    # parent's scope too, under a `$n` name, which the save file would pick).
+    traces = {"core": {name: getattr(core, name) for name in
+                       (*CAMERAS, "o", "histogram", "result", "done", "ready", "frame")},
+              **{f"{camera}_features": {port: getattr(core.extractors[camera], port)
+                                        for port in ("gradient", "edges")}
+                 for camera in CAMERAS}}
+    simulate(core, *[producer(k, camera) for k, camera in enumerate(CAMERAS)], finisher,
+             background=background, vcd=vcd, traces=traces)
+
+    frames = []
+    for k, (number, raw) in enumerate(pixel_log):
+        if len(raw) != pixels or k >= len(results):
+            raise RuntimeError(f"frame {number} incomplete: {len(raw)} of {pixels} pixels")
+        disparity, multi = _maps_of(raw, config, layout)
+        index = (number - 1) % 256
+        frames.append({
+            "frame": number,
+            "disparity": disparity,
+            "multi": multi,
+            "histogram": np.array(histograms[k], dtype=np.int64),
+            "result": results[k][1],
+            "cycles": results[k][0] - started[index] if index < len(started) else None,
+            "map_cycles": map_ends[k] - started[index] + 1 if index < len(started) else None,
+        })
+    if features:
+        for frame in frames:
+            index = (frame["frame"] - 1) % 256
+            frame["features"] = {}
+            for camera in CAMERAS:
+                per_port = {}
+                for port, stage in FEATURE_PORTS.items():
+                    unit = getattr(core.extractors[camera], port)
+                    values = feature_log[camera][port][index * pixels:(index + 1) * pixels]
+                    per_port[stage], _ = _unpack(values, decoder(unit.payload.shape()), config,
+                                                 edge=port != "gradient")
+                frame["features"][camera] = per_port
+    return frames
+
+
+def _packed(pair):
+    """A (positive, negative) pair of edge maps as the raster stream's 2-bit values."""
+    pos, neg = pair
+    return np.asarray(pos).astype(np.int64) | np.asarray(neg).astype(np.int64) << 1
+
+
+def run_matcher(config, frames, *, gaps=0.0, stalls=0.0, seed=0, delays=None):
+    """Run segment maps through the :class:`~trinocular.hdl.matcher.Matcher` alone.
+
+    ``frames`` is a list of ``{"left" | "center" | "right": (pos, neg)}``. Each camera waits for
+    ``ready`` before each frame unless ``delays`` is given: then camera ``c`` sends its frames
+    back to back after ``delays[c]`` idle cycles, and the matcher takes what it can. Returns
+    ``(taken, busy, span)``: ``taken`` is a list of ``(frame number, disparity, multi)`` per frame
+    the matcher took, ``busy`` the cycles with ``busy`` high, ``span`` the cycles from the first
+    busy cycle to the last transfer on ``o``.
+    """
+    dut = Matcher(config)
+    pixels = config.width * config.height
+    layout_in = dut.left.payload.shape()
+    layout = dut.o.payload.shape()
+    first_of = field_reader(layout, "first")
+    log = []
+    events = {"busy": [], "out": []}
+    clock = [0]
+    sent = []
+
+    def producer(k, camera):
+        port = getattr(dut, camera)
+
+        async def run(ctx):
+            if delays is not None and delays[camera]:
+                await ctx.tick().repeat(delays[camera])
+            for n, frame in enumerate(frames):
+                if delays is None and not ctx.get(dut.ready):
+                    await ctx.tick().until(dut.ready)
+                elements = raster(_packed(frame[camera]), layout_in)
+                await stream_put(ctx, port, elements,
+                                 gap_pattern(len(elements), gaps, seed + 17 * n + k))
+            sent.append(camera)
+        return run
+
+    async def consumer(ctx):
+        rng = np.random.default_rng(seed + 5)
+        pattern = (rng.random(1 << 16) >= stalls).astype(int).tolist() if stalls else [1]
+        ctx.set(dut.o.ready, pattern[0])
+        async for _, _, valid, ready, busy, raw, number in ctx.tick().sample(
+                dut.o.valid, dut.o.ready, dut.busy, dut.o.payload.as_value(), dut.frame):
+            if busy:
+                events["busy"].append(clock[0])
+            if valid and ready:
+                events["out"].append(clock[0])
+                if first_of(raw):
+                    log.append((number, []))
+                log[-1][1].append(raw)
+            clock[0] += 1
+            ctx.set(dut.o.ready, pattern[clock[0] % len(pattern)])
+
+    async def finisher(ctx):
+        await ctx.tick()
+        while len(sent) < 3 or not ctx.get(dut.ready):
+            await ctx.tick()
+        await ctx.tick().repeat(2)
+
+    simulate(dut, *[producer(k, c) for k, c in enumerate(CAMERAS)], finisher,
+             background=[consumer])
+    taken = []
+    for number, raw in log:
+        if len(raw) != pixels:
+            raise RuntimeError(f"frame {number} incomplete: {len(raw)} of {pixels} pixels")
+        taken.append((number, *_maps_of(raw, config, layout)))
+    span = events["out"][-1] - events["busy"][0] + 1 if events["busy"] else 0
+    return taken, len(events["busy"]), span
+
+
+def run_post_filter(config, disparities):
+    """Run D maps (−1 where no match) through the :class:`~trinocular.hdl.post_filter.PostFilter`.
+
+    Returns one ``(result dict, histogram, cycles from the last pixel to done)`` per map.
+    """
+    dut = PostFilter(config)
+    layout = dut.i.payload.shape()
+    out = []
+    clock = [0]
+    last_pixel = []
+
+    async def producer(ctx):
+        for d_map in disparities:
+            flat = np.asarray(d_map).ravel().astype(np.int64)
+            raw = ((np.maximum(flat, 0) << layout["disparity"].offset) |
+                   ((flat >= 0).astype(np.int64) << layout["match"].offset))
+            raw[0] |= 1 << layout["first"].offset
+            await stream_put(ctx, dut.i, raw.tolist())
+            last_pixel.append(clock[0] - 1)
+            await ctx.tick().until(~dut.busy)
+
+    async def consumer(ctx):
+        histogram = []
+        async for _, _, done, result, valid, payload in ctx.tick().sample(
+                dut.done, dut.result, dut.histogram.valid, dut.histogram.payload):
+            clock[0] += 1
+            if done:
+                out.append([{"nearest_disparity": int(result.nearest_disparity),
+                             "found": bool(result.found), "peak_count": int(result.peak_count),
+                             "distance_cm": int(result.distance_cm)}, None,
+                            clock[0] - 1 - last_pixel[len(out)]])
+            if valid:
+                histogram = [] if payload.first else histogram
+                histogram.append(int(payload.count))
+                if len(histogram) == config.max_disparity + 1:
+                    out[-1][1] = np.array(histogram, dtype=np.int64)
+
+    async def finisher(ctx):
+        while len(out) < len(disparities) or out[-1][1] is None:
+            await ctx.tick()
+
+    simulate(dut, producer, finisher, background=[consumer])
+    return [tuple(item) for item in out]

@@ -1,0 +1,135 @@
+"""The stereo core: three feature extractors, the matcher and the post filter (figure 1)."""
+
+from amaranth.hdl import Module, Signal
+from amaranth.lib import stream, wiring
+from amaranth.lib.wiring import In, Out
+
+from .config import require_config
+from .feature_extractor import FeatureExtractor
+from .matcher import FRAME_BITS, Matcher, match_layout
+from .post_filter import PostFilter, histogram_layout, result_layout
+from .raster import input_layout, raster_signature
+
+__all__ = ["StereoCore", "CAMERAS"]
+
+#: The three cameras, left to right as seen from behind the car.
+CAMERAS = ("left", "center", "right")
+
+
+class StereoCore(wiring.Component):
+    """Trinocular edge-based stereo: from three camera streams to the distance of the vehicle
+    in front (Masaki & Gupta 1994, figure 1).
+
+    Each camera's stream goes through its own
+    :class:`~trinocular.hdl.feature_extractor.FeatureExtractor` (one pixel per clock, gaps
+    allowed, ``first`` on pixel ``(0, 0)``); the :class:`~trinocular.hdl.matcher.Matcher` stores
+    the three segment maps of a frame and matches them row group by row group; its D / V / M map
+    leaves on ``o`` in raster order and is counted on the way by the
+    :class:`~trinocular.hdl.post_filter.PostFilter`, which then finds the nearest peak.
+
+    **Frames.** The matcher is slower than the cameras unless ``parallel_disparities`` is large
+    (:attr:`matching_cycles_per_frame` against ``width · height``), so the core takes a frame
+    only when ``ready`` is high: from the moment it is idle, the three cameras' next frame
+    (the same frame number for all three, see :attr:`frame`) is taken whole; frames that start
+    while it is busy go through the feature extractors and are dropped, never mixed with another.
+
+    Parameters
+    ----------
+    config : StereoConfig
+
+    Members
+    -------
+    left, center, right : In(raster stream of 8-bit pixels)
+        The cameras. Always ready.
+    o : Out(stream of :func:`~trinocular.hdl.matcher.match_layout`)
+        D / V / M of every pixel of each frame taken, raster order; back-pressure allowed (the
+        core waits, nothing is lost).
+    histogram : Out(always-ready stream of :func:`~trinocular.hdl.post_filter.histogram_layout`)
+        ``H[0 … Dmax]`` of each frame taken, after ``done``.
+    result : Out(:func:`~trinocular.hdl.post_filter.result_layout`)
+        Nearest disparity, found flag, peak count and distance (cm) of the last frame taken.
+    done : Out(1)
+        ``result`` has just been updated.
+    ready : Out(1)
+        The core will take the next frame that starts.
+    frame : Out(8)
+        Number of the frame taken (or about to be), counting the cameras' frames from 1.
+
+    The latency from a frame's last pixel to ``done`` is the feature extractors' latency, the
+    matching of the last row group and its output (:attr:`Matcher.cycles_per_frame`), and at
+    most :attr:`PostFilter.max_cycles_to_done`.
+    """
+
+    def __init__(self, config):
+        self._config = require_config(config)
+        self.extractors = {camera: FeatureExtractor(config) for camera in CAMERAS}
+        self.matcher = Matcher(config)
+        self.post_filter = PostFilter(config)
+        camera = In(raster_signature(input_layout(8)))
+        super().__init__({
+            "left": camera,
+            "center": camera,
+            "right": camera,
+            "o": Out(stream.Signature(match_layout(config))),
+            "histogram": Out(stream.Signature(histogram_layout(config), always_ready=True)),
+            "result": Out(result_layout(config)),
+            "done": Out(1),
+            "ready": Out(1),
+            "frame": Out(FRAME_BITS),
+        })
+
+    @property
+    def config(self):
+        return self._config
+
+    @property
+    def matching_cycles_per_frame(self):
+        """Cycles of matching per frame: ``(H / lanes) · Σ_x ceil(n(x) / P)``."""
+        return self.matcher.matching_cycles_per_frame
+
+    @property
+    def map_cycles_per_frame(self):
+        """Cycles from a frame's first pixel to its last pixel on ``o`` (both counted).
+
+        For cameras without gaps and ``o`` always ready: the first row group through the
+        extractors (``lanes · W`` pixels, :attr:`FeatureExtractor.latency` and its
+        ``pipeline_cycles``, one more for the centre's widening), then
+        :attr:`Matcher.cycles_per_frame`; the cameras deliver a row group every
+        ``lanes · W`` cycles, never slower than the matcher takes one, so it never waits again.
+        ``done`` follows within :attr:`PostFilter.max_cycles_to_done`.
+        """
+        c = self._config
+        extractor = self.extractors["left"]
+        return (c.lanes * c.width + extractor.latency + extractor.pipeline_cycles + 1 +
+                self.matcher.cycles_per_frame)
+
+    def elaborate(self, platform):
+        m = Module()
+        matcher, post = self.matcher, self.post_filter
+        # This component's ports first, so that waveforms show them under their own names.
+        o_ready = Signal()
+        m.d.comb += [
+            o_ready.eq(self.o.ready),
+            self.o.payload.eq(matcher.o.payload),
+            self.o.valid.eq(matcher.o.valid),
+            matcher.o.ready.eq(self.o.ready),
+            self.histogram.payload.eq(post.histogram.payload),
+            self.histogram.valid.eq(post.histogram.valid),
+            self.result.eq(post.result),
+            self.done.eq(post.done),
+            self.ready.eq(matcher.ready),
+            self.frame.eq(matcher.frame),
+        ]
+        for camera, extractor in self.extractors.items():
+            m.submodules[f"{camera}_features"] = extractor
+            wiring.connect(m, wiring.flipped(getattr(self, camera)), extractor.i)
+            wiring.connect(m, extractor.o, getattr(matcher, camera))
+        m.submodules.matcher = matcher
+        m.submodules.post_filter = post
+        m.d.comb += [
+            # The post filter counts what leaves on `o`, as it leaves.
+            post.i.valid.eq(matcher.o.valid & self.o.ready),
+            post.i.payload.eq(matcher.o.payload),
+            matcher.hold.eq(post.busy),
+        ]
+        return m

@@ -1,0 +1,107 @@
+"""StereoCore: the whole pipeline in gateware, frame by frame equal to the model."""
+
+import numpy as np
+import pytest
+
+from trinocular.hdl.config import StereoConfig
+from trinocular.hdl.core import StereoCore
+from trinocular.sim import model
+from trinocular.sim.drive import run_core
+
+from conftest import SMALL
+
+WIDE = StereoConfig(width=64, height=32, max_disparity=12)
+
+
+def assert_frame_equals_model(config, frame, triplet):
+    ref = model.run_model(config, *triplet)
+    for name in ("disparity", "multi", "histogram"):
+        np.testing.assert_array_equal(frame[name], ref.maps[name], err_msg=name)
+    assert frame["result"] == {"nearest_disparity": ref.peak.disparity, "found": ref.peak.found,
+                               "peak_count": ref.peak.peak_count,
+                               "distance_cm": ref.distance_cm}
+    for camera, features in frame.get("features", {}).items():
+        np.testing.assert_array_equal(features["gradient"], ref.maps[f"gradient_{camera}"])
+        for stage in ("edges", "segments"):
+            for k, polarity in enumerate(("pos", "neg")):
+                np.testing.assert_array_equal(features[stage][k],
+                                              ref.maps[f"{stage}_{camera}_{polarity}"])
+    return ref
+
+
+@pytest.fixture(scope="module")
+def three_frames(small_images):
+    """Road scene, Tsukuba patch and random pixels through the core, one after the other."""
+    triplets = [small_images[k] for k in ("road", "tsukuba", "random")]
+    return triplets, run_core(SMALL, triplets, features=True, max_cycles=100_000)
+
+
+def test_every_map_and_result_equal_the_model(three_frames):
+    triplets, frames = three_frames
+    assert [f["frame"] for f in frames] == [1, 2, 3]
+    for frame, triplet in zip(frames, triplets):
+        assert_frame_equals_model(SMALL, frame, triplet)
+
+
+def test_road_scene_finds_the_vehicle(three_frames):
+    # The crop's vehicle is 30 m ahead (d = 6.4): found at d = 6, 32 m.
+    _, frames = three_frames
+    result = frames[0]["result"]
+    assert result["found"] and result["nearest_disparity"] == 6
+    assert result["distance_cm"] == 3200
+
+
+@pytest.mark.parametrize("config", [
+    WIDE.replace(lanes=4, parallel_disparities=2),
+    WIDE.replace(histogram_threshold=8, roi=(8, 4, 56, 28)),
+], ids=["64x32-l4-p2", "64x32-roi"])
+def test_other_configurations(config):
+    rng = np.random.default_rng(config.lanes)
+    base = rng.integers(0, 256, (config.height, config.width + 8), dtype=np.uint8)
+    # A textured triplet with a true disparity of 4: right = centre shifted left, left right.
+    triplet = (base[:, 8:], base[:, 4:-4], base[:, :-8])
+    (frame,) = run_core(config, [triplet], max_cycles=200_000)
+    ref = assert_frame_equals_model(config, frame, triplet)
+    assert (ref.maps["disparity"] == 4).sum() > 20
+
+
+def test_gaps_and_back_pressure(small_images):
+    triplets = [small_images["tsukuba"], small_images["road"]]
+    frames = run_core(SMALL.replace(parallel_disparities=2), triplets, gaps=0.3, stalls=0.5,
+                      seed=6, max_cycles=200_000)
+    assert [f["frame"] for f in frames] == [1, 2]
+    for frame, triplet in zip(frames, triplets):
+        assert_frame_equals_model(SMALL.replace(parallel_disparities=2), frame, triplet)
+
+
+def test_free_running_cameras_drop_frames_but_never_mix_them(small_images):
+    # Frames back to back regardless of `ready`: the core takes what it can, whole.
+    triplets = [small_images[k] for k in ("road", "tsukuba", "random", "road")]
+    frames = run_core(SMALL, triplets, wait_ready=False, max_cycles=200_000)
+    numbers = [f["frame"] for f in frames]
+    assert 1 in numbers and len(numbers) < len(triplets)
+    for frame in frames:
+        assert_frame_equals_model(SMALL, frame, triplets[frame["frame"] - 1])
+
+
+def test_cycles_per_frame(three_frames):
+    _, frames = three_frames
+    core = StereoCore(SMALL)
+    for frame in frames:
+        assert frame["map_cycles"] == core.map_cycles_per_frame
+        assert 0 < frame["cycles"] - frame["map_cycles"] <= core.post_filter.max_cycles_to_done
+
+
+@pytest.mark.parametrize("config", [WIDE, SMALL.replace(lanes=4, parallel_disparities=2)],
+                         ids=["64x32", "32x24-l4-p2"])
+def test_cycles_per_frame_other_configurations(config):
+    rng = np.random.default_rng(0)
+    triplet = tuple(rng.integers(0, 256, (config.height, config.width), dtype=np.uint8)
+                    for _ in range(3))
+    (frame,) = run_core(config, [triplet], max_cycles=100_000)
+    assert frame["map_cycles"] == StereoCore(config).map_cycles_per_frame
+
+
+def test_config_is_checked():
+    with pytest.raises(TypeError, match=r"^Configuration must be a StereoConfig, not 'x'$"):
+        StereoCore("x")
