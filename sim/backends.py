@@ -8,7 +8,7 @@ reference; the others run the gateware and must give the same maps.
 import sys
 
 from ..hdl.tables import distance_table
-from .model import CAMERAS, run_model, stereo
+from .model import CAMERAS, run_model, window_histogram
 from .result import StereoResult
 
 __all__ = ["BACKENDS", "GATEWARE_STAGES", "run_numpy", "run_amaranth"]
@@ -37,48 +37,59 @@ def run_numpy(config, left, center, right):
                    {"stages_in_gateware": [], "cycles": None})
 
 
-def run_amaranth(config, left, center, right, *, vcd=None, gaps=0.0, seed=0, progress=False):
-    """The gateware in the Amaranth simulator.
+def run_amaranth(config, left, center, right, *, vcd=None, gaps=0.0, stalls=0.0, seed=0,
+                 progress=False):
+    """The whole :class:`~trinocular.hdl.core.StereoCore` in the Amaranth simulator.
 
-    Today the three :class:`~trinocular.hdl.feature_extractor.FeatureExtractor` units run in
-    gateware (gradient, thinning, segment filter) and the model matches their segment maps and
-    filters the histogram; ``stages_in_gateware`` in the result says so, and ``cycles`` counts
-    the simulated clock cycles. ``vcd`` writes a waveform (and a ``.gtkw`` beside it); ``gaps``
-    is the probability of idle cycles before each pixel (seeded by ``seed``); ``progress`` shows
-    a bar of simulated cycles on stderr when the run is long enough to need one.
+    Every map comes from the gateware: the feature maps from inside the three extractors, D / V
+    / M from the core's map stream, ``histogram`` from its histogram stream, the result from
+    its result port; ``windowed_histogram`` (which the gateware uses but does not output) is
+    the model's window over the gateware's histogram. ``cycles`` counts the clock cycles from
+    the frame's first pixel to the result. ``vcd`` writes a waveform (and a ``.gtkw`` beside
+    it); ``gaps`` and ``stalls`` are the probabilities of camera idle cycles and of
+    back-pressure on the map stream (seeded by ``seed``); ``progress`` shows a bar of
+    simulated cycles on stderr when the run is long enough to need one.
     """
+    from ..hdl.matcher import Matcher
     from . import drive  # the simulator is loaded only when this backend runs
 
-    images = {"left": left, "center": center, "right": right}
-    expected = config.width * config.height + 4 * config.width
+    expected = (config.width * config.height + 4 * config.width +
+                Matcher(config).cycles_per_frame)
     bar = None
     if progress and expected > 4000:  # about three seconds of simulation
         from tqdm import tqdm
         bar = tqdm(total=expected, unit="cycle", unit_scale=True, file=sys.stderr,
                    desc="amaranth simulator", leave=False, mininterval=0.5)
     try:
-        features, cycles = drive.run_feature_extractors(
-            config, images, vcd=vcd, gaps=gaps, seed=seed,
-            progress=None if bar is None else lambda: bar.update(1))
+        (frame,) = drive.run_core(
+            config, [(left, center, right)], gaps=gaps, stalls=stalls, seed=seed,
+            features=True, vcd=vcd, progress=None if bar is None else lambda: bar.update(1))
     finally:
         if bar is not None:
             bar.close()
 
     maps = {}
-    segments = {}
     for camera in CAMERAS:
-        f = features[camera][0]
+        f = frame["features"][camera]
         maps[f"gradient_{camera}"] = f["gradient"]
         for stage in ("edges", "segments"):
             for k, polarity in enumerate(("pos", "neg")):
                 maps[f"{stage}_{camera}_{polarity}"] = f[stage][k]
-        segments[camera] = f["segments"]
-    tail, peak = stereo(config, segments)
-    maps.update(tail)
-    return _result(config, "amaranth", maps, peak, {
-        "stages_in_gateware": list(GATEWARE_STAGES[:3]),
-        "cycles": cycles,
-    })
+    maps["disparity"] = frame["disparity"]
+    maps["multi"] = frame["multi"]
+    maps["histogram"] = frame["histogram"]
+    maps["windowed_histogram"] = window_histogram(frame["histogram"], config)
+    r = frame["result"]
+    return StereoResult(
+        config=config,
+        backend="amaranth",
+        maps=maps,
+        nearest_disparity=r["nearest_disparity"],
+        found=r["found"],
+        peak_count=r["peak_count"],
+        distance_cm=r["distance_cm"],
+        extra={"stages_in_gateware": list(GATEWARE_STAGES), "cycles": frame["cycles"]},
+    )
 
 
 #: Backend name → runner.

@@ -1,4 +1,4 @@
-"""The amaranth backend: the gateware's feature stages in the simulator, through API and CLI."""
+"""The amaranth backend: the whole stereo core in the simulator, through the API and the CLI."""
 
 import json
 import re
@@ -7,6 +7,7 @@ import cv2
 import numpy as np
 import pytest
 
+from trinocular.hdl.core import StereoCore
 from trinocular.sim import api
 from trinocular.sim.result import MAP_DTYPES
 
@@ -50,8 +51,10 @@ def test_api_result_equals_the_model(small_images):
         assert result.maps[name].dtype == expected.dtype, name
     assert (result.found, result.nearest_disparity, result.peak_count) == (
         reference.found, reference.nearest_disparity, reference.peak_count)
-    assert reference.matched_pixels > 0
-    assert result.extra["stages_in_gateware"] == ["gradient", "thinning", "segment_filter"]
+    assert reference.matched_pixels > 0 and reference.found
+    assert result.extra["stages_in_gateware"] == [
+        "gradient", "thinning", "segment_filter", "matcher", "post_filter"]
+    assert result.extra["cycles"] > SMALL.width * SMALL.height
 
 
 def test_cli_writes_the_same_maps_as_numpy(runs):
@@ -69,13 +72,17 @@ def test_result_json_says_what_ran_in_gateware(runs):
     result = json.loads((out / "amaranth" / "result.json").read_text())
     reference = json.loads((out / "numpy" / "result.json").read_text())
     assert result["backend"] == "amaranth"
-    assert result["stages_in_gateware"] == ["gradient", "thinning", "segment_filter"]
+    assert result["stages_in_gateware"] == [
+        "gradient", "thinning", "segment_filter", "matcher", "post_filter"]
     assert reference["stages_in_gateware"] == [] and reference["cycles"] is None
-    pixels = SMALL.width * SMALL.height
-    assert pixels < result["cycles"] < pixels + 4 * SMALL.width
-    for key in ("nearest_disparity", "found", "peak_count", "matched_pixels", "multi_pixels"):
+    core = StereoCore(SMALL)
+    assert core.map_cycles_per_frame < result["cycles"] <= (
+        core.map_cycles_per_frame + core.post_filter.max_cycles_to_done)
+    for key in ("nearest_disparity", "distance_m", "distance_cm", "found", "peak_count",
+                "matched_pixels", "multi_pixels"):
         assert result[key] == reference[key], key
-    assert "in gateware: gradient, thinning, segment_filter" in procs["amaranth"].stdout
+    assert "in gateware: gradient, thinning, segment_filter, matcher, post_filter" in (
+        procs["amaranth"].stdout)
 
 
 def test_vcd_holds_the_ports_under_readable_names(runs):
@@ -83,20 +90,23 @@ def test_vcd_holds_the_ports_under_readable_names(runs):
     vcd = (out / "features.vcd").read_text()
     scopes = re.findall(r"\$scope module (\S+) \$end", vcd)
     variables = set(re.findall(r"\$var \S+ \d+ \S+ (\S+) \$end", vcd))
-    for scope in ("left", "center", "right", "gradient", "rom", "thinning", "segments"):
+    for scope in ("left_features", "center_features", "right_features", "gradient", "rom",
+                  "thinning", "segments", "matcher", "post_filter"):
         assert scope in scopes, scope
-    for port in ("i", "o", "gradient", "edges"):
-        assert f"{port}__valid" in variables, port
-    for field in (r"\i__payload.data", r"\gradient__payload.data", r"\edges__payload.data.pos",
-                  r"\o__payload.data.pos", r"\o__payload.data.neg", r"\o__payload.first"):
-        assert field in variables, field
+    for name in ("left__valid", r"\left__payload.data", "o__valid", "o__ready",
+                 r"\o__payload.disparity", r"\o__payload.multi", "histogram__valid",
+                 r"\result.distance_cm", "done", "ready", "gradient__valid", "edges__valid"):
+        assert name in variables, name
     assert int(re.findall(r"^#(\d+)", vcd, re.M)[-1]) > 0      # time advanced: values recorded
-    # The GTKWave save file shows every camera's ports, under the same plain names.
+    # The GTKWave save file shows the core's ports and each extractor's, under plain names.
     gtkw = (out / "features.gtkw").read_text()
     assert "features.vcd" in gtkw
+    for name in ("left__valid", "center__valid", "right__valid", "o__valid", "o__ready",
+                 r"\o__payload.disparity[3:0]", "histogram__valid", "done", "ready"):
+        assert f"bench.top.{name}" in gtkw, name
     for camera in ("left", "center", "right"):
-        for name in ("i__valid", r"\i__payload.data[7:0]", "o__valid", r"\o__payload.data.pos"):
-            assert f"bench.top.{camera}.{name}" in gtkw, (camera, name)
+        for name in ("gradient__valid", r"\edges__payload.data.pos"):
+            assert f"bench.top.{camera}_features.{name}" in gtkw, (camera, name)
     assert "$" not in "".join(line for line in gtkw.splitlines() if line.startswith("bench."))
 
 
