@@ -7,13 +7,22 @@ from amaranth.lib.wiring import In, Out
 from .config import require_config
 from .feature_extractor import FeatureExtractor
 from .matcher import FRAME_BITS, Matcher, match_layout
+from .matcher import cycles_per_frame as matcher_cycles_per_frame
 from .post_filter import PostFilter, histogram_layout, result_layout
 from .raster import input_layout, raster_signature
 
-__all__ = ["StereoCore", "CAMERAS"]
+__all__ = ["StereoCore", "CAMERAS", "map_cycles_per_frame"]
 
 #: The three cameras, left to right as seen from behind the car.
 CAMERAS = ("left", "center", "right")
+
+
+def map_cycles_per_frame(config):
+    """:attr:`StereoCore.map_cycles_per_frame` of ``config``."""
+    latency = 3 * config.width + 4     # FeatureExtractor.latency
+    pipeline = 3                       # FeatureExtractor.pipeline_cycles
+    return (config.lanes * config.width + latency + pipeline + 1 +
+            matcher_cycles_per_frame(config))
 
 
 class StereoCore(wiring.Component):
@@ -98,10 +107,7 @@ class StereoCore(wiring.Component):
         ``lanes · W`` cycles, never slower than the matcher takes one, so it never waits again.
         ``done`` follows within :attr:`PostFilter.max_cycles_to_done`.
         """
-        c = self._config
-        extractor = self.extractors["left"]
-        return (c.lanes * c.width + extractor.latency + extractor.pipeline_cycles + 1 +
-                self.matcher.cycles_per_frame)
+        return map_cycles_per_frame(self._config)
 
     def elaborate(self, platform):
         m = Module()

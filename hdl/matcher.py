@@ -7,7 +7,8 @@ from amaranth.lib.wiring import In, Out
 from .config import require_config
 from .raster import EDGE_LAYOUT, input_layout, raster_signature
 
-__all__ = ["Matcher", "match_layout", "column_disparities"]
+__all__ = ["Matcher", "match_layout", "column_disparities", "matching_cycles_per_group",
+           "cycles_per_frame"]
 
 #: Frame numbers wrap at this many bits; cameras may be at most half of it apart.
 FRAME_BITS = 8
@@ -29,6 +30,19 @@ def match_layout(config):
 def column_disparities(config, x):
     """How many disparities column ``x`` is matched at: ``d = 0 … min(x, W−1−x, Dmax)``."""
     return min(x, config.width - 1 - x, config.max_disparity) + 1
+
+
+def matching_cycles_per_group(config):
+    """``S = Σ_x ceil(n(x) / P)``: cycles of matching per row group (:class:`Matcher`)."""
+    p = config.parallel_disparities
+    return sum(-(-column_disparities(config, x) // p) for x in range(config.width))
+
+
+def cycles_per_frame(config):
+    """``S + (G − 1) · max(S, R) + R + 2``: :attr:`Matcher.cycles_per_frame`."""
+    s = matching_cycles_per_group(config)
+    r = config.lanes * config.width
+    return s + (config.height // config.lanes - 1) * max(s, r) + r + 2
 
 
 class _Store(Elaboratable):
@@ -220,9 +234,7 @@ class Matcher(wiring.Component):
     @property
     def matching_cycles_per_group(self):
         """``S = Σ_x ceil(n(x) / P)``: cycles of matching per row group."""
-        c = self._config
-        p = c.parallel_disparities
-        return sum(-(-column_disparities(c, x) // p) for x in range(c.width))
+        return matching_cycles_per_group(self._config)
 
     @property
     def matching_cycles_per_frame(self):
@@ -238,9 +250,7 @@ class Matcher(wiring.Component):
         before it to be emptied, so the frame takes ``S + (G − 1) · max(S, R) + R + 2``
         (one cycle for the memory read of the gates, one for the output register).
         """
-        s = self.matching_cycles_per_group
-        r = self._config.lanes * self._config.width
-        return s + (self.groups - 1) * max(s, r) + r + 2
+        return cycles_per_frame(self._config)
 
     @property
     def memory_bits(self):

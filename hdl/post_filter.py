@@ -1,6 +1,6 @@
 """Post filtering: histogram of D, ±w window, threshold, nearest peak, distance (§4.1, fig. 2)."""
 
-from amaranth.hdl import Module, Mux, Signal
+from amaranth.hdl import Cat, Module, Mux, Signal
 from amaranth.lib import data, memory, stream, wiring
 from amaranth.lib.wiring import In, Out
 
@@ -134,9 +134,13 @@ class PostFilter(wiring.Component):
             offset.eq(Mux(2 * px >= width - 1, 2 * px - (width - 1), (width - 1) - 2 * px)),
             limit_port.addr.eq(d_in),
         ]
+        inside = [px >= x0] if x0 > 0 else []       # (no always-true comparisons in the RTL)
+        inside += [px < x1] if x1 < width else []
+        inside += [py >= y0] if y0 > 0 else []
+        inside += [py < y1] if y1 < height else []
         counted = Signal()
         m.d.comb += counted.eq(self.i.valid & self.i.payload.match & (offset <= limit_port.data) &
-                               (px >= x0) & (px < x1) & (py >= y0) & (py < y1))
+                               Cat(1, *inside).all())
 
         # --- after the frame ----------------------------------------------------------------
         j = Signal(range(-w - 2, dmax + 1))      # the scan adds H[j]; Hw is then that of j + w
