@@ -100,21 +100,22 @@ def _make_config(args, **base):
 
 
 def _add_backend_flag(parser):
-    parser.add_argument("--backend", choices=list(backends.BACKENDS), default="numpy",
-                        help="implementation to run: numpy (the bit-exact model) or amaranth "
-                             "(the gateware in the Amaranth simulator; slow, use small frames) "
-                             "(default %(default)s)")
+    parser.add_argument("--backend", choices=list(backends.BACKENDS), default="verilator",
+                        help="implementation to run: verilator (the exported Verilog, built "
+                             "once per configuration and cached), numpy (the bit-exact model, "
+                             "fastest) or amaranth (the gateware in the Amaranth simulator; "
+                             "slow, use small frames) (default %(default)s)")
     parser.add_argument("--vcd", metavar="FILE",
-                        help="with --backend amaranth: write the waveform of the gateware's "
-                             "ports to FILE, and a GTKWave save file beside it (.gtkw)")
+                        help="with --backend amaranth: write the waveform of the gateware to "
+                             "FILE, and a GTKWave save file beside it (.gtkw)")
 
 
 def _backend_options(args):
     """Options for the chosen backend, from --vcd; a progress bar for the simulators."""
-    if args.backend == "numpy":
+    if args.backend != "amaranth":
         if args.vcd is not None:
-            raise InputError("--vcd needs a gateware backend (--backend amaranth)")
-        return {}
+            raise InputError("--vcd needs the Amaranth simulator (--backend amaranth)")
+        return {"progress": True} if args.backend == "verilator" else {}
     options = {"progress": True}
     if args.vcd is not None:
         vcd = Path(args.vcd)
@@ -256,6 +257,28 @@ def cmd_demo(args):
     return 0
 
 
+def cmd_verilog(args):
+    from .export import make_unit, to_verilog
+
+    config = _make_config(args)
+    out = Path(args.output) if args.output else None
+    if out is not None and (out.is_dir() or not out.parent.is_dir()):
+        raise InputError(f"-o {out}: " + ("is a directory" if out.is_dir()
+                                          else f"no such directory {out.parent}"))
+    name = "trinocular_core" if args.unit == "core" else f"trinocular_{args.unit}"
+    print(f"trinocular verilog: converting {args.unit} ({config.width}x{config.height}, "
+          f"Dmax {config.max_disparity}) ...", file=sys.stderr, flush=True)
+    text = to_verilog(make_unit(args.unit, config), name)
+    if out is None:
+        sys.stdout.write(text)
+    else:
+        tmp = out.with_name(out.name + ".tmp")
+        tmp.write_text(text)
+        tmp.replace(out)
+        print(f"wrote {out}: module {name}", file=sys.stderr)
+    return 0
+
+
 def build_parser():
     """The argument parser of the ``trinocular`` command (every command has ``--help``)."""
     parser = _Parser(
@@ -298,6 +321,18 @@ def build_parser():
                    help="also write the scene, every map, pictures and result.json here")
     _add_config_flags(p)
     p.set_defaults(func=cmd_demo)
+
+    from .export import UNITS
+    p = sub.add_parser("verilog", help="write the stereo core (or one unit) as Verilog",
+                       description="Convert the stereo core, or one of its units, to Verilog "
+                                   "with amaranth.back.verilog (module trinocular_core, or "
+                                   "trinocular_UNIT; ports as in the README, plus clk and "
+                                   "rst).")
+    p.add_argument("-o", "--output", metavar="FILE", help="write here (default: stdout)")
+    p.add_argument("--unit", choices=list(UNITS), default="core",
+                   help="which unit to convert (default %(default)s)")
+    _add_config_flags(p)
+    p.set_defaults(func=cmd_verilog)
     return parser
 
 
