@@ -11,7 +11,7 @@ from ..hdl.tables import distance_table
 from .model import CAMERAS, run_model, window_histogram
 from .result import StereoResult
 
-__all__ = ["BACKENDS", "GATEWARE_STAGES", "run_numpy", "run_amaranth"]
+__all__ = ["BACKENDS", "GATEWARE_STAGES", "run_numpy", "run_amaranth", "run_verilator"]
 
 #: Every stage of the pipeline, in order, as ``stages_in_gateware`` names them.
 GATEWARE_STAGES = ("gradient", "thinning", "segment_filter", "matcher", "post_filter")
@@ -68,6 +68,11 @@ def run_amaranth(config, left, center, right, *, vcd=None, gaps=0.0, stalls=0.0,
         if bar is not None:
             bar.close()
 
+    return _from_frame(config, "amaranth", frame)
+
+
+def _from_frame(config, backend, frame):
+    """A :class:`StereoResult` from a frame dict of :func:`drive.run_core` (with features)."""
     maps = {}
     for camera in CAMERAS:
         f = frame["features"][camera]
@@ -80,20 +85,28 @@ def run_amaranth(config, left, center, right, *, vcd=None, gaps=0.0, stalls=0.0,
     maps["histogram"] = frame["histogram"]
     maps["windowed_histogram"] = window_histogram(frame["histogram"], config)
     r = frame["result"]
-    return StereoResult(
-        config=config,
-        backend="amaranth",
-        maps=maps,
-        nearest_disparity=r["nearest_disparity"],
-        found=r["found"],
-        peak_count=r["peak_count"],
-        distance_cm=r["distance_cm"],
-        extra={"stages_in_gateware": list(GATEWARE_STAGES), "cycles": frame["cycles"]},
-    )
+    extra = {"stages_in_gateware": list(GATEWARE_STAGES), "cycles": frame["cycles"]}
+    return StereoResult(config=config, backend=backend, maps=maps,
+                        nearest_disparity=r["nearest_disparity"], found=r["found"],
+                        peak_count=r["peak_count"], distance_cm=r["distance_cm"], extra=extra)
+
+
+def run_verilator(config, left, center, right, *, gaps=0.0, stalls=0.0, seed=0, progress=False):
+    """The exported Verilog of the core under Verilator (:mod:`trinocular.sim.verilated`).
+
+    The first run of a configuration builds the model (15 to 60 s, reported on stderr) into the
+    cache; later runs reuse it. Every map comes out of the Verilog, as for ``amaranth``.
+    """
+    from . import verilated
+
+    frame = verilated.run(config, left, center, right, gaps=gaps, stalls=stalls, seed=seed,
+                          quiet=not progress)
+    return _from_frame(config, "verilator", frame)
 
 
 #: Backend name → runner.
 BACKENDS = {
     "numpy": run_numpy,
     "amaranth": run_amaranth,
+    "verilator": run_verilator,
 }

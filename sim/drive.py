@@ -374,21 +374,19 @@ def run_core(config, triplets, *, gaps=0.0, stalls=0.0, seed=0, wait_ready=True,
             if valid and ready:
                 if first_of(raw):
                     pixel_log.append((number, []))
-                    map_ends.append(None)
                 pixel_log[-1][1].append(raw)
-                map_ends[-1] = clock[0]
             k += 1
             ctx.set(core.o.ready, pattern[k % len(pattern)])
 
     async def result_consumer(ctx):
         async for _, _, done, result in ctx.tick().sample(core.done, core.result):
             if done:
-                results.append((clock[0], {
+                results.append({
                     "nearest_disparity": int(result.nearest_disparity),
                     "found": bool(result.found),
                     "peak_count": int(result.peak_count),
                     "distance_cm": int(result.distance_cm),
-                }))
+                })
 
     async def histogram_consumer(ctx):
         async for _, _, valid, payload in ctx.tick().sample(core.histogram.valid,
@@ -409,16 +407,23 @@ def run_core(config, triplets, *, gaps=0.0, stalls=0.0, seed=0, wait_ready=True,
         return run
 
     seen = {camera: 0 for camera in CAMERAS}    # frames started on each camera
+    done_at = []
 
     async def counter(ctx):
+        # One testbench keeps the time of every event, so that cycle counts are exact.
         ports = [getattr(core, camera) for camera in CAMERAS]
         firsts = [port.valid & port.payload.first for port in ports]
-        async for _, _, *starting in ctx.tick().sample(*firsts):
+        async for _, _, done, transfer, *starting in ctx.tick().sample(
+                core.done, core.o.valid & core.o.ready, *firsts):
             for camera, start in zip(CAMERAS, starting):
                 if start:
                     seen[camera] += 1
                     if len(started) < seen[camera]:
                         started.append(clock[0])
+            if done:
+                done_at.append(clock[0])
+            if transfer:
+                map_ends.append(clock[0])
             clock[0] += 1
             if progress is not None:
                 progress()
@@ -451,9 +456,10 @@ def run_core(config, triplets, *, gaps=0.0, stalls=0.0, seed=0, wait_ready=True,
             "disparity": disparity,
             "multi": multi,
             "histogram": np.array(histograms[k], dtype=np.int64),
-            "result": results[k][1],
-            "cycles": results[k][0] - started[index] if index < len(started) else None,
-            "map_cycles": map_ends[k] - started[index] + 1 if index < len(started) else None,
+            "result": results[k],
+            "cycles": done_at[k] - started[index] if index < len(started) else None,
+            "map_cycles": (map_ends[(k + 1) * pixels - 1] - started[index] + 1
+                           if index < len(started) else None),
         })
     if features:
         for frame in frames:
