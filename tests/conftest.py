@@ -1,6 +1,7 @@
 """Shared fixtures: the Tsukuba data (read from ../shared/data beside the checkout)."""
 
 import os
+import tempfile
 from pathlib import Path
 
 import cv2
@@ -14,6 +15,11 @@ from trinocular.hdl.config import StereoConfig
 DATA = Path(os.environ.get("TRINOCULAR_DATA",
                            Path(__file__).resolve().parents[1].parent / "shared" / "data"))
 TSUKUBA = DATA / "tsukuba"
+
+# Verilator builds of this test run go to one folder that every test and worker shares (and the
+# commands they start inherit), not to the user's cache.
+os.environ.setdefault("TRINOCULAR_CACHE",
+                      str(Path(tempfile.gettempdir()) / f"trinocular-tests-{os.getuid()}"))
 
 #: The 256 × 256 window of DESIGN.md / the data README: rows 16…271, columns 64…319.
 WINDOW = (slice(16, 272), slice(64, 320))

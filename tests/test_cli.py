@@ -81,7 +81,7 @@ def test_run_writes_every_map_and_the_result(triplet, tmp_path):
     for key in ("nearest_disparity", "distance_m", "found", "peak_count", "matched_pixels",
                 "multi_pixels", "backend", "config"):
         assert key in written
-    assert written["backend"] == "numpy" and written["config"]["max_disparity"] == 12
+    assert written["backend"] == "verilator" and written["config"]["max_disparity"] == 12
     for name, dtype in MAP_DTYPES.items():
         array = np.load(tmp_path / f"{name}.npy")
         assert array.dtype == dtype, name

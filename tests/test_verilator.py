@@ -1,0 +1,157 @@
+"""The exported Verilog under Verilator: full frames bit-exact with the model, small ones with
+the Amaranth simulator too; gaps, back-pressure, lint, the build cache, the commands."""
+
+import json
+import subprocess
+
+import numpy as np
+import pytest
+
+from trinocular.hdl.config import StereoConfig
+from trinocular.hdl.core import StereoCore
+from trinocular.sim import api, verilated
+from trinocular.sim.drive import run_core
+from trinocular.sim.export import to_verilog
+from trinocular.sim.result import MAP_DTYPES
+from trinocular.sim.scene import SceneSpec, render_scene
+
+from conftest import SMALL, tsukuba_triplet
+from test_cli import assert_one_line_error, trinocular
+
+FULL = StereoConfig()
+
+
+def assert_same_maps(result, reference):
+    assert result.maps.keys() == reference.maps.keys()
+    for name in MAP_DTYPES:
+        np.testing.assert_array_equal(result.maps[name], reference.maps[name], err_msg=name)
+        assert result.maps[name].dtype == reference.maps[name].dtype, name
+    assert (result.found, result.nearest_disparity, result.peak_count, result.distance_cm) == (
+        reference.found, reference.nearest_disparity, reference.peak_count,
+        reference.distance_cm)
+
+
+@pytest.fixture(scope="session")
+def full_build():
+    """The 256 × 256 core, built once per test run (or found in the run's cache)."""
+    return verilated.build(FULL, quiet=True)
+
+
+@pytest.mark.parametrize("case", ["road-20m", "no-vehicle", "tsukuba"])
+def test_full_frame_equals_the_model(full_build, case):
+    if case == "tsukuba":
+        left, center, right, _ = tsukuba_triplet(1)
+    else:
+        spec = SceneSpec(lead_distance_m=20.0 if case == "road-20m" else None, seed=2)
+        scene = render_scene(FULL, spec)
+        left, center, right = scene.left, scene.center, scene.right
+    reference = api.run(FULL, left, center, right, backend="numpy")
+    result = api.run(FULL, left, center, right, backend="verilator")
+    assert_same_maps(result, reference)
+    assert result.matched_pixels > (3000 if case == "tsukuba" else 20)
+    assert result.found == (case != "no-vehicle")
+    assert result.extra["stages_in_gateware"] == [
+        "gradient", "thinning", "segment_filter", "matcher", "post_filter"]
+
+
+def test_full_frame_with_gaps_and_back_pressure(full_build):
+    scene = render_scene(FULL, SceneSpec(lead_distance_m=12.0, seed=5))
+    images = (scene.left, scene.center, scene.right)
+    reference = api.run(FULL, *images, backend="numpy")
+    plain = api.run(FULL, *images, backend="verilator")
+    gappy = api.run(FULL, *images, backend="verilator", gaps=0.3, stalls=0.3, seed=9)
+    assert_same_maps(gappy, reference)
+    assert gappy.extra["cycles"] > plain.extra["cycles"]       # the gaps did happen
+    assert plain.extra["cycles"] > StereoCore(FULL).map_cycles_per_frame
+
+
+@pytest.mark.parametrize("gaps", [0.0, 0.3])
+def test_small_frame_three_implementations_one_answer(small_images, gaps):
+    left, center, right = small_images["tsukuba"]
+    model = api.run(SMALL, left, center, right, backend="numpy")
+    amaranth = api.run(SMALL, left, center, right, backend="amaranth", gaps=gaps, seed=4)
+    verilog = api.run(SMALL, left, center, right, backend="verilator", gaps=gaps, seed=4)
+    assert_same_maps(amaranth, model)
+    assert_same_maps(verilog, model)
+    # The same stimulus gives the same cycle count in both simulators.
+    assert verilog.extra["cycles"] == amaranth.extra["cycles"]
+
+
+def test_cycle_count_is_the_documented_one(full_build):
+    scene = render_scene(FULL, SceneSpec(lead_distance_m=30.0, seed=1))
+    frame = verilated.run(FULL, scene.left, scene.center, scene.right, quiet=True)
+    core = StereoCore(FULL)
+    assert frame["map_cycles"] == core.map_cycles_per_frame
+    assert 0 < frame["cycles"] - frame["map_cycles"] <= core.post_filter.max_cycles_to_done
+
+
+def test_second_build_reuses_the_cache(full_build):
+    path, built = verilated.build(FULL, quiet=True)
+    assert not built and path == full_build[0] and path.exists()
+
+
+def test_lint(tmp_path):
+    # Waived, all from Yosys's Verilog writer, none from the design: WIDTHEXPAND/WIDTHTRUNC
+    # (it relies on Verilog's implicit extension and truncation of operands), CASEINCOMPLETE
+    # (its `casez` statements assign a default before the case).
+    path = tmp_path / "core.v"
+    path.write_text(to_verilog(StereoCore(SMALL), "trinocular_core"))
+    proc = subprocess.run([verilated.verilator_command(), "--lint-only", str(path),
+                           "--top-module", "trinocular_core", "-Wno-WIDTHEXPAND",
+                           "-Wno-WIDTHTRUNC", "-Wno-CASEINCOMPLETE"],
+                          capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "%Warning" not in proc.stderr and "%Error" not in proc.stderr
+
+
+def test_verilog_command_writes_the_documented_ports(tmp_path):
+    out = tmp_path / "core.v"
+    proc = trinocular("verilog", "-o", out, "--width", "32", "--height", "24",
+                      "--max-disparity", "8")
+    assert proc.returncode == 0, proc.stderr
+    text = out.read_text()
+    header = text[text.index("module trinocular_core("):]
+    header = header[:header.index(");")]
+    for port in ("clk", "rst", "left__valid", "left__payload", "center__valid", "right__payload",
+                 "o__valid", "o__ready", "o__payload", "histogram__valid", "histogram__payload",
+                 "result", "done", "ready", "frame"):
+        assert port in header, port
+
+
+def test_verilog_command_one_unit(tmp_path):
+    proc = trinocular("verilog", "--unit", "gradient", "--width", "32", "--height", "24",
+                      "--max-disparity", "8")
+    assert proc.returncode == 0, proc.stderr
+    assert "module trinocular_gradient(" in proc.stdout
+    assert "i__payload" in proc.stdout and "o__payload" in proc.stdout
+
+
+def test_verilog_command_bad_output(tmp_path):
+    assert_one_line_error(trinocular("verilog", "-o", tmp_path / "no" / "x.v"),
+                          "no such directory")
+
+
+def test_run_defaults_to_verilator(tmp_path, small_images):
+    import cv2
+    paths = []
+    for camera, image in zip(("left", "center", "right"), small_images["road"]):
+        cv2.imwrite(str(tmp_path / f"{camera}.png"), image)
+        paths.append(tmp_path / f"{camera}.png")
+    proc = trinocular("run", *paths, "--max-disparity", "8", "--json")
+    assert proc.returncode == 0, proc.stderr
+    result = json.loads(proc.stdout)
+    assert result["backend"] == "verilator" and result["cycles"] > 0
+    reference = api.run(SMALL, *small_images["road"], backend="numpy")
+    assert result["nearest_disparity"] == reference.nearest_disparity
+    assert result["found"] == reference.found
+
+
+def test_small_frames_match_the_amaranth_simulator_frame_for_frame(small_images):
+    # run_core and the harness feed identical stimuli: their cycle counts agree exactly.
+    left, center, right = small_images["random"]
+    (amaranth,) = run_core(SMALL, [(left, center, right)], gaps=0.2, seed=3)
+    verilog = verilated.run(SMALL, left, center, right, gaps=0.2, seed=3, quiet=True)
+    for key in ("disparity", "multi", "histogram"):
+        np.testing.assert_array_equal(verilog[key], amaranth[key])
+    assert verilog["result"] == amaranth["result"]
+    assert verilog["cycles"] == amaranth["cycles"]
