@@ -279,6 +279,33 @@ def cmd_verilog(args):
     return 0
 
 
+def cmd_evaluate(args):
+    from .evaluate import evaluate
+
+    out = _check_out_dir(args.out)
+    data = Path(args.data) if args.data else _default_data()
+    figures = evaluate(out, quick=args.quick, seeds=args.seeds, data_dir=data,
+                       verilator=not args.no_verilator)
+    cases = figures["cases"]
+    vehicles = [c for c in cases if c.distance is not None]
+    print(f"wrote {out / 'evaluation.md'}: {sum(c.within_quantisation for c in vehicles)} of "
+          f"{len(vehicles)} lead vehicles within ±1 disparity, "
+          f"{figures['false_detections']} false detections in "
+          f"{len(cases) - len(vehicles)} scenes without one")
+    return 0
+
+
+def _default_data():
+    """The Tsukuba folder beside the checkout or in $TRINOCULAR_DATA, if there is one."""
+    import os
+
+    env = os.environ.get("TRINOCULAR_DATA")
+    candidates = [Path(env) / "tsukuba"] if env else []
+    candidates += [Path.cwd().parent / "shared" / "data" / "tsukuba",
+                   Path(__file__).resolve().parents[2] / "shared" / "data" / "tsukuba"]
+    return next((c for c in candidates if (c / "truedisp.row3.col3.pgm").exists()), None)
+
+
 def build_parser():
     """The argument parser of the ``trinocular`` command (every command has ``--help``)."""
     parser = _Parser(
@@ -321,6 +348,25 @@ def build_parser():
                    help="also write the scene, every map, pictures and result.json here")
     _add_config_flags(p)
     p.set_defaults(func=cmd_demo)
+
+    p = sub.add_parser("evaluate", help="measure distance errors, detection and accuracy; "
+                                        "write evaluation.md",
+                       description="Sweep synthetic road scenes (5 to 80 m, day to dusk, with "
+                                   "and without a vehicle in the next lane), the Tsukuba "
+                                   "images, ablations of the paper's choices and OpenCV's "
+                                   "block matchers, and write evaluation.md with tables and "
+                                   "plots.")
+    p.add_argument("--out", default="docs", metavar="DIR",
+                   help="folder for evaluation.md and its plots (default %(default)s)")
+    p.add_argument("--quick", action="store_true", help="a small subset (what CI runs)")
+    p.add_argument("--seeds", type=_parse_int, default=None, metavar="N",
+                   help="seeds per case (default 3, or 1 with --quick)")
+    p.add_argument("--data", metavar="DIR",
+                   help="the Tsukuba folder (default: $TRINOCULAR_DATA/tsukuba or "
+                        "../shared/data/tsukuba)")
+    p.add_argument("--no-verilator", action="store_true",
+                   help="do not confirm a sample of cases on the exported Verilog")
+    p.set_defaults(func=cmd_evaluate)
 
     from .export import UNITS
     p = sub.add_parser("verilog", help="write the stereo core (or one unit) as Verilog",

@@ -1,0 +1,488 @@
+"""How well the core measures distance: synthetic scenes with ground truth, Tsukuba, ablations of
+the paper's choices, and OpenCV's block matchers in the same run (``trinocular evaluate``).
+
+Every figure is computed here from renders and runs in this process; :func:`evaluate` writes
+``evaluation.md`` and its plots into a folder. The sweeps use the numpy model, which is bit-exact
+with the gateware; a sample of cases is confirmed on the exported Verilog under Verilator.
+"""
+
+import statistics
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from ..hdl.config import StereoConfig
+from ..hdl.tables import sobel_table
+from . import model
+from .pictures import _pyplot, disparity_picture, histogram_picture
+from .scene import SceneSpec, render_scene
+
+__all__ = ["DISTANCES", "ILLUMINATIONS", "scene_case", "distance_error", "accuracy",
+           "match_binocular", "peer_disparity", "evaluate", "Case"]
+
+DISTANCES = (5.0, 10.0, 15.0, 20.0, 30.0, 40.0, 60.0, 80.0)
+ILLUMINATIONS = (1.0, 0.5, 0.25)
+QUICK_DISTANCES = (10.0, 20.0, 40.0)
+QUICK_ILLUMINATIONS = (1.0, 0.25)
+
+
+@dataclass
+class Case:
+    """One synthetic scene's outcome."""
+
+    distance: float | None      # true lead distance, None without a lead vehicle
+    illumination: float
+    second: float | None
+    seed: int
+    true_disparity: float | None
+    found: bool
+    disparity: int
+    measured: float | None      # metres
+    peer: dict                  # name -> measured metres or None
+
+    @property
+    def within_quantisation(self):
+        """Found, and within ±1 disparity of the truth (the measurement's quantisation)."""
+        return (self.found and self.true_disparity is not None and
+                abs(self.disparity - self.true_disparity) <= 1)
+
+
+def distance_error(measured_m, true_m, config):
+    """``(error m, relative error, quantisation m)``: the quantisation is ``Z² / (f · B)``, the
+    distance one disparity step spans at the true distance."""
+    error = measured_m - true_m
+    return error, error / true_m, true_m * true_m / config.distance_scale_m
+
+
+def accuracy(disparity, truth, mask=None):
+    """Fraction of pixels with a disparity (>= 0) and known truth (> 0) within 1 px of it.
+
+    ``mask`` restricts the pixels further. Returns ``(fraction, pixels counted)``.
+    """
+    counted = (disparity >= 0) & (truth > 0)
+    if mask is not None:
+        counted &= mask
+    n = int(counted.sum())
+    if n == 0:
+        return 0.0, 0
+    return float(np.mean(np.abs(disparity[counted] - truth[counted]) <= 1)), n
+
+
+def match_binocular(right, center, config):
+    """Ablation, not the paper's method: centre–right matching only, ``R(x−d) & C'(x)``.
+
+    The same D / M rules as :func:`trinocular.sim.model.match`, without the left camera's
+    confirmation (the "dual matching" of §4.3).
+    """
+    def packed(pair):
+        return pair[0].astype(np.uint8) | (pair[1].astype(np.uint8) << 1)
+
+    r = packed(right)
+    c = packed((model.widen(center[0]), model.widen(center[1])))
+    h, w = c.shape
+    best = np.full((h, w), model.NO_MATCH, dtype=np.int16)
+    hits = np.zeros((h, w), dtype=np.uint16)
+    for d in range(config.max_disparity + 1):
+        cols = slice(d, w - d)
+        hit = (r[:, :w - 2 * d] & c[:, cols]) != 0
+        hits[:, cols] += hit
+        np.copyto(best[:, cols], np.int16(d), where=hit)
+    return best, hits > 1
+
+
+def peer_disparity(kind, center, right, config):
+    """OpenCV's disparity of the centre image against the right one, as integer pixels.
+
+    ``kind`` is ``"StereoBM"`` (block 15, X-Sobel prefilter) or ``"StereoSGBM"`` (block 5).
+    Invalid pixels are −1. A centre pixel at ``x`` is at ``x − d`` in the right image, which is
+    OpenCV's left/right convention with the centre image as its "left".
+    """
+    n = ((config.max_disparity + 1 + 15) // 16) * 16
+    if kind == "StereoBM":
+        matcher = cv2.StereoBM_create(numDisparities=n, blockSize=15)
+        matcher.setPreFilterType(cv2.STEREO_BM_PREFILTER_XSOBEL)
+    else:
+        matcher = cv2.StereoSGBM_create(minDisparity=0, numDisparities=n, blockSize=5,
+                                        P1=8 * 25, P2=32 * 25, uniquenessRatio=10)
+    raw = matcher.compute(center, right).astype(np.float64) / 16.0
+    d = np.rint(raw).astype(np.int16)
+    return np.where((raw >= 0) & (d <= config.max_disparity), d, -1).astype(np.int16)
+
+
+def _post_filter(disparity, config):
+    hist = model.histogram(disparity, config)
+    return model.nearest_peak(hist, model.window_histogram(hist, config), config)
+
+
+def scene_case(config, spec, peers=True, table=None):
+    """Render ``spec``, run the model (and the peers on the same centre edge pixels)."""
+    scene = render_scene(config, spec)
+    result = model.run_model(config, scene.left, scene.center, scene.right, table=table)
+    peak = result.peak
+    true_d = scene.truth["lead_disparity"]
+    peer = {}
+    if peers:
+        edges = result.maps["segments_center_pos"] | result.maps["segments_center_neg"]
+        for kind in ("StereoBM", "StereoSGBM"):
+            d = peer_disparity(kind, scene.center, scene.right, config)
+            p = _post_filter(np.where(edges, d, -1), config)
+            peer[kind] = config.distance_m(p.disparity) if p.found else None
+    case = Case(spec.lead_distance_m, spec.illumination, spec.second_vehicle_m, spec.seed,
+                true_d, peak.found, peak.disparity, result.distance_m, peer)
+    return case, scene, result
+
+
+def _table(header, rows):
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def _fmt(value, digits=2, suffix=""):
+    return "—" if value is None else f"{value:.{digits}f}{suffix}"
+
+
+def _progress(label, n, total):
+    print(f"\revaluate: {label} {n}/{total}", end="" if n < total else "\n", file=sys.stderr,
+          flush=True)
+
+
+def _sweep(config, distances, illuminations, seeds, table=None, peers=True, label="scenes"):
+    specs = [SceneSpec(lead_distance_m=d, illumination=i, second_vehicle_m=s, seed=seed)
+             for d in (*distances, None) for i in illuminations for s in (None, 25.0)
+             for seed in range(seeds)]
+    cases = []
+    for n, spec in enumerate(specs, 1):
+        cases.append(scene_case(config, spec, peers=peers, table=table)[0])
+        _progress(label, n, len(specs))
+    return cases
+
+
+def _synthetic_section(config, cases, distances, illuminations):
+    rows = []
+    for d in distances:
+        for i in illuminations:
+            sel = [c for c in cases if c.distance == d and c.illumination == i]
+            found = [c for c in sel if c.found]
+            ok = [c for c in sel if c.within_quantisation]
+            errors = [distance_error(c.measured, d, config) for c in found]
+            quantum = d * d / config.distance_scale_m
+            rows.append([
+                f"{d:g} m", f"{i:g}", f"{config.distance_scale_m / d:.1f}",
+                f"{len(ok)}/{len(sel)}",
+                _fmt(statistics.median(abs(e[0]) for e in errors) if errors else None),
+                _fmt(100 * statistics.median(abs(e[1]) for e in errors) if errors else None, 1,
+                     " %"),
+                f"±{quantum:.2f}",
+                f"{sum(c.peer['StereoBM'] is not None and abs(c.peer['StereoBM'] - d) <= quantum for c in sel)}/{len(sel)}",  # noqa: E501
+                f"{sum(c.peer['StereoSGBM'] is not None and abs(c.peer['StereoSGBM'] - d) <= quantum for c in sel)}/{len(sel)}",  # noqa: E501
+            ])
+    empty = [c for c in cases if c.distance is None]
+    false = sum(c.found for c in empty)
+    false_peers = {k: sum(c.peer[k] is not None for c in empty) for k in ("StereoBM",
+                                                                           "StereoSGBM")}
+    text = _table(["lead vehicle", "light", "true d", "within ±1 d", "median abs. error",
+                   "median rel. error", "±1 d is", "StereoBM within", "StereoSGBM within"],
+                  rows)
+    text += (f"\n\nScenes without a lead vehicle ({len(empty)}, half of them with a vehicle in "
+             f"the next lane at 25 m): **{false} false detections** by the core; "
+             f"StereoBM {false_peers['StereoBM']}, StereoSGBM {false_peers['StereoSGBM']} "
+             "through the same post filter.")
+    return text, false
+
+
+def _summary(config, cases, tsukuba):
+    """Sentences computed from the results: what works, where it fails, by how much."""
+    lines = []
+    day = [c for c in cases if c.distance is not None and c.distance <= 60 and
+           c.illumination == 1.0]
+    ok = sum(c.within_quantisation for c in day)
+    lines.append(f"- Day light, lead vehicle 5 to 60 m: **{ok} of {len(day)}** within ±1 "
+                 "disparity of the truth.")
+    misses = {}
+    for c in cases:
+        if c.distance is not None and not c.within_quantisation:
+            key = (c.distance, c.illumination)
+            misses[key] = misses.get(key, 0) + 1
+    if misses:
+        listed = ", ".join(f"{d:g} m at light {i:g} ({n}×)" for (d, i), n in sorted(misses.items()))
+        lines.append(f"- Missed or off by more than one disparity: {listed}.")
+    else:
+        lines.append("- No lead vehicle missed or off by more than one disparity.")
+    empty = [c for c in cases if c.distance is None]
+    lines.append(f"- Vehicle-free scenes: **{sum(c.found for c in empty)} false detections** in "
+                 f"{len(empty)}.")
+    far = [c for c in cases if c.distance == 80.0]
+    if far:
+        lines.append(
+            f"- At 80 m (d = {config.distance_scale_m / 80:.1f}) the vehicle is "
+            f"{sum(c.within_quantisation for c in far)} of {len(far)} times within ±1 d: it is "
+            "about 14 pixels wide there, so few edge pixels match, and one disparity step is "
+            f"±{80 * 80 / config.distance_scale_m:.0f} m.")
+    if tsukuba:
+        core = tsukuba.get((1, config.max_disparity))
+        bm = tsukuba.get((1, config.max_disparity, "StereoBM"))
+        lines.append(
+            f"- Tsukuba (col2/3/4, Dmax {config.max_disparity}): {core:.3f} of the core's matches "
+            f"are within 1 px; StereoBM on the same pixels {bm:.3f}, so the paper's method "
+            f"loses by {bm - core:.3f} (table below). The rule that keeps the largest disparity that hit (§4.3, for safety) "
+            "turns every chance triple coincidence at a larger disparity into a nearer, wrong "
+            "match; on a scene whose true disparities are 5 to 14 px, a Dmax of 96 offers many.")
+    return lines
+
+
+def _tsukuba_section(config, data_dir):
+    from .api import load_image
+
+    rows = []
+    figures = {}
+    window = (slice(16, 272), slice(64, 320))
+    for step, cols in ((1, (2, 3, 4)), (2, (1, 3, 5))):
+        images = [load_image(data_dir / f"scene1.row3.col{c}.ppm", notes=lambda _: None)[window]
+                  for c in cols]
+        raw = cv2.imread(str(data_dir / "truedisp.row3.col3.pgm"), cv2.IMREAD_UNCHANGED)
+        truth = raw[window].astype(np.float64) / 16.0 * step
+        for dmax in (config.max_disparity, 16 * step):
+            c = config.replace(max_disparity=dmax)
+            result = model.run_model(c, *images)
+            d, multi = result.maps["disparity"], result.maps["multi"]
+            edges = result.maps["segments_center_pos"] | result.maps["segments_center_neg"]
+            coverage = float(((d >= 0) & edges).sum() / max(edges.sum(), 1))
+            acc_all, n_all = accuracy(d, truth)
+            acc_single, n_single = accuracy(d, truth, ~multi)
+            peers = {}
+            matched = d >= 0
+            for kind in ("StereoBM", "StereoSGBM"):
+                peers[kind] = accuracy(peer_disparity(kind, images[1], images[2], c), truth,
+                                       matched)[0]
+            figures[step, dmax] = acc_all
+            figures[step, dmax, "StereoBM"] = peers["StereoBM"]
+            rows.append([f"col{cols[0]}/{cols[1]}/{cols[2]}", dmax, f"{coverage:.3f}", n_all,
+                         f"{acc_all:.3f}", f"{acc_single:.3f}", f"{peers['StereoBM']:.3f}",
+                         f"{peers['StereoSGBM']:.3f}"])
+    text = _table(["triplet", "Dmax", "coverage", "matched", "within 1 px (all)",
+                   "within 1 px (no M)", "StereoBM, same pixels", "StereoSGBM, same pixels"],
+                  rows)
+    return text, figures
+
+
+def _ablation_section(config, seeds, distances):
+    from .scene import render_scene as render
+
+    rows = []
+    # Sobel-Ratio against plain Sobel, across the light: detection within ±1 d.
+    for name, table in (("Sobel-Ratio (the paper's PROM)", None),
+                        ("plain Sobel PROM", sobel_table(config))):
+        cells = [name]
+        for i in ILLUMINATIONS:
+            cases = [scene_case(config, SceneSpec(lead_distance_m=d, illumination=i, seed=s),
+                                peers=False, table=table)[0]
+                     for d in distances for s in range(seeds)]
+            cells.append(f"{sum(c.within_quantisation for c in cases)}/{len(cases)}")
+        rows.append(cells)
+    light = _table(["gradient PROM", *[f"light {i:g}" for i in ILLUMINATIONS]], rows)
+
+    # Trinocular against binocular matching, and the segment filter: false matches.
+    rows = []
+    variants = {"trinocular (the paper's)": (config, False),
+                "binocular (centre–right only)": (config, True),
+                "trinocular, no segment filter": (config.replace(segment_min_pixels=1), False)}
+    for name, (c, binocular) in variants.items():
+        good = total = found = n = 0
+        for d in distances:
+            for s in range(seeds):
+                scene = render(c, SceneSpec(lead_distance_m=d, seed=s))
+                result = model.run_model(c, scene.left, scene.center, scene.right)
+                seg = {cam: (result.maps[f"segments_{cam}_pos"],
+                             result.maps[f"segments_{cam}_neg"]) for cam in model.CAMERAS}
+                if binocular:
+                    disparity, _ = match_binocular(seg["right"], seg["center"], c)
+                else:
+                    disparity = result.maps["disparity"]
+                known = (disparity >= 0) & (scene.disparity > 0)
+                total += int(known.sum())
+                good += int((np.abs(disparity - scene.disparity) <= 1)[known].sum())
+                peak = _post_filter(disparity, c)
+                found += peak.found and abs(peak.disparity - scene.truth["lead_disparity"]) <= 1
+                n += 1
+        rows.append([name, total, f"{1 - good / max(total, 1):.3f}", f"{found}/{n}"])
+    matching = _table(["matching", "matched pixels", "false-match rate (> 1 px off)",
+                       "lead vehicle within ±1 d"], rows)
+    return light, matching
+
+
+def _timing_section(config, scene):
+    runs = {
+        "numpy model (3 cameras, whole pipeline)":
+            lambda: model.run_model(config, scene.left, scene.center, scene.right),
+        "OpenCV StereoBM (1 pair)":
+            lambda: peer_disparity("StereoBM", scene.center, scene.right, config),
+        "OpenCV StereoSGBM (1 pair)":
+            lambda: peer_disparity("StereoSGBM", scene.center, scene.right, config),
+    }
+    times = {k: [] for k in runs}
+    for fn in runs.values():
+        fn()
+    for _ in range(5):
+        for name, fn in runs.items():
+            start = time.perf_counter()
+            fn()
+            times[name].append(time.perf_counter() - start)
+    return _table(["implementation", "median ms per 256×256 frame"],
+                  [[k, f"{1000 * statistics.median(v):.1f}"] for k, v in times.items()])
+
+
+def _plots(config, cases, distances, out):
+    plt = _pyplot()
+    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4))
+    for i, marker in zip(ILLUMINATIONS, "os^"):
+        sel = [c for c in cases if c.distance is not None and c.illumination == i and c.found]
+        if sel:
+            a.scatter([c.distance for c in sel], [c.measured for c in sel], marker=marker,
+                      label=f"light {i:g}", alpha=0.6)
+            b.scatter([c.distance for c in sel],
+                      [100 * (c.measured - c.distance) / c.distance for c in sel],
+                      marker=marker, label=f"light {i:g}", alpha=0.6)
+    z = np.linspace(min(distances), max(distances), 100)
+    a.plot(z, z, "k-", lw=0.8, label="truth")
+    q = 100 * z / config.distance_scale_m
+    b.plot(z, q, "k--", lw=0.8, label="±1 disparity")
+    b.plot(z, -q, "k--", lw=0.8)
+    a.set_xlabel("true distance (m)")
+    a.set_ylabel("measured distance (m)")
+    b.set_xlabel("true distance (m)")
+    b.set_ylabel("error (%)")
+    a.legend()
+    b.legend()
+    fig.tight_layout()
+    fig.savefig(out / "distance.png", dpi=100)
+    plt.close(fig)
+
+
+def _pictures(config, out, specs):
+    names = []
+    for spec in specs:
+        case, scene, result = scene_case(config, spec, peers=False)
+        stem = (f"scene_{spec.lead_distance_m:g}m_light{spec.illumination:g}"
+                if spec.lead_distance_m is not None else f"scene_none_light{spec.illumination:g}")
+        truth = ("no lead vehicle" if spec.lead_distance_m is None
+                 else f"true {spec.lead_distance_m:g} m")
+        title = (f"{truth}, light {spec.illumination:g}: measured "
+                 f"{_fmt(case.measured, 1, ' m') if case.found else 'nothing'}")
+        disparity_picture(scene.center, result.maps["disparity"], config,
+                          out / f"{stem}_disparity.png", title=title)
+        histogram_picture(result.maps["histogram"], result.maps["windowed_histogram"], config,
+                          result.peak.disparity, result.peak.found,
+                          out / f"{stem}_histogram.png", title=title)
+        names.append((stem, title))
+    return names
+
+
+def _confirm_on_verilator(config, specs):
+    from .backends import run_verilator
+
+    confirmed = 0
+    for spec in specs:
+        scene = render_scene(config, spec)
+        reference = model.run_model(config, scene.left, scene.center, scene.right)
+        result = run_verilator(config, scene.left, scene.center, scene.right)
+        same = all(np.array_equal(result.maps[k], reference.maps[k]) for k in reference.maps)
+        same &= (result.found, result.nearest_disparity) == (reference.peak.found,
+                                                              reference.peak.disparity)
+        confirmed += same
+    return confirmed
+
+
+def evaluate(out_dir, *, quick=False, seeds=None, data_dir=None, verilator=True):
+    """Run the whole evaluation and write ``out_dir/evaluation.md`` and its plots.
+
+    Returns a dictionary of the headline figures (for tests and callers).
+    """
+    config = StereoConfig()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    distances = QUICK_DISTANCES if quick else DISTANCES
+    illuminations = QUICK_ILLUMINATIONS if quick else ILLUMINATIONS
+    seeds = seeds or (1 if quick else 3)
+    start = time.monotonic()
+
+    cases = _sweep(config, distances, illuminations, seeds)
+    synthetic, false = _synthetic_section(config, cases, distances, illuminations)
+    _plots(config, cases, distances, out)
+    data_dir = Path(data_dir) if data_dir else None
+    tsukuba = None
+    if data_dir is not None and (data_dir / "truedisp.row3.col3.pgm").exists():
+        tsukuba, tfig = _tsukuba_section(config, data_dir)
+    sections = [
+        "# Evaluation: how well the core measures distance",
+        "",
+        f"Written by `trinocular evaluate{' --quick' if quick else ''}` "
+        f"({'a small subset, as CI runs it' if quick else 'the full sweep'}); every figure "
+        "below is computed in that run. Default configuration (256 × 256, Dmax 96, B = 0.30 m, "
+        "f = 640 px, Z = 192 m / d). The sweeps use the numpy model, bit-exact with the "
+        "gateware.",
+        "",
+        "## Summary",
+        "",
+        *_summary(config, cases, tfig if tsukuba else None),
+        "",
+        "## Synthetic road scenes",
+        "",
+        f"Lead vehicle at {', '.join(f'{d:g}' for d in distances)} m, light "
+        f"{', '.join(f'{i:g}' for i in illuminations)}, {seeds} seed(s), each with and without a "
+        "vehicle in the next lane at 25 m. *Within ±1 d*: found, at a disparity within one of "
+        "the truth (the measurement's quantisation, `Z² / (f · B)` in metres: column *±1 d "
+        "is*). The errors are over the scenes where something was found. The peers get their "
+        "disparity maps on the same centre edge pixels through the same post filter.",
+        "",
+        synthetic,
+        "",
+        "![measured against true distance](distance.png)",
+    ]
+    figures = {"cases": cases, "false_detections": false}
+
+    if tsukuba is not None:
+        figures["tsukuba"] = tfig
+        sections += ["", "## Real images: Tsukuba", "",
+                     "University of Tsukuba multiview data (Scharstein & Szeliski, IJCV 2002), "
+                     "the 256 × 256 window rows 16…271, columns 64…319, centre view col3. "
+                     "*Coverage*: matched centre edge pixels / centre edge pixels. The peers are "
+                     "scored on the same pixels the core matched.", "", tsukuba]
+    _progress("ablations", 0, 1)
+    light, matching = _ablation_section(config, seeds, distances)
+    _progress("ablations", 1, 1)
+    sections += ["", "## Ablations of the paper's choices", "",
+                 "**Sobel-Ratio against Sobel** (§4.2), lead vehicle within ±1 d, by light. "
+                 "Both PROMs with the default threshold; the plain-Sobel table "
+                 "(`tables.sobel_table`) is scaled so that a 16-level pixel step gives "
+                 "`ratio_scale`, as a ratio of about 2 does in the Sobel-Ratio table:", "",
+                 light, "",
+                 "**Dual matching and the segment filter** (§4.2, §4.3): false-match rate over "
+                 "the matched pixels with a ground-truth disparity (the renderer's depth map), "
+                 "and the lead vehicle found:", "", matching]
+    scene = render_scene(config, SceneSpec(lead_distance_m=20.0, seed=1))
+    sections += ["", "## Time per frame (this machine, same run)", "",
+                 _timing_section(config, scene)]
+    specs = [SceneSpec(lead_distance_m=20.0, seed=0), SceneSpec(lead_distance_m=60.0, seed=0),
+             SceneSpec(lead_distance_m=15.0, illumination=0.25, seed=0),
+             SceneSpec(lead_distance_m=None, second_vehicle_m=25.0, seed=0)]
+    pictures = _pictures(config, out, specs[:2] if quick else specs)
+    sections += ["", "## Pictures", ""]
+    for stem, title in pictures:
+        sections += [f"{title}:", "", f"![disparity]({stem}_disparity.png) "
+                     f"![histogram]({stem}_histogram.png)", ""]
+    if verilator:
+        sample = specs[:1] if quick else specs[:3]
+        confirmed = _confirm_on_verilator(config, sample)
+        figures["verilator_confirmed"] = (confirmed, len(sample))
+        sections += ["## Gateware", "",
+                     f"{confirmed} of {len(sample)} sample scenes run through the exported "
+                     "Verilog under Verilator gave every map and the result identical to the "
+                     "model's."]
+    sections += ["", f"_{time.monotonic() - start:.0f} s._", ""]
+    (out / "evaluation.md").write_text("\n".join(sections))
+    return figures

@@ -1,0 +1,69 @@
+"""The evaluation: its figures are computed (a known distance gives the known error, a wrong
+disparity map drops the accuracy), and `trinocular evaluate --quick` writes the report."""
+
+import numpy as np
+import pytest
+
+from trinocular.hdl.config import StereoConfig
+from trinocular.sim import evaluate
+from trinocular.sim.scene import SceneSpec
+
+from conftest import DATA
+from test_cli import trinocular
+
+CONFIG = StereoConfig()
+
+
+def test_known_distance_gives_its_error():
+    case, scene, result = evaluate.scene_case(CONFIG, SceneSpec(lead_distance_m=20.0, seed=0))
+    assert case.found and case.within_quantisation
+    error, relative, quantum = evaluate.distance_error(case.measured, 20.0, CONFIG)
+    assert error == pytest.approx(CONFIG.distance_m(result.peak.disparity) - 20.0)
+    assert relative == pytest.approx(error / 20.0)
+    assert quantum == pytest.approx(400 / 192)
+    assert abs(error) <= quantum * 1.2     # one disparity step, rounding of d included
+
+
+def test_distance_error_arithmetic():
+    assert evaluate.distance_error(21.0, 20.0, CONFIG) == pytest.approx((1.0, 0.05, 400 / 192))
+
+
+def test_a_wrong_disparity_map_drops_the_accuracy():
+    rng = np.random.default_rng(0)
+    truth = rng.uniform(5, 14, (64, 64))
+    right = np.rint(truth).astype(np.int16)
+    good, n = evaluate.accuracy(right, truth)
+    bad, _ = evaluate.accuracy(right + 3, truth)
+    assert good == 1.0 and n == 64 * 64
+    assert bad == 0.0
+    partly = right.copy()
+    partly[:32] = -1                        # unmatched pixels are not counted
+    assert evaluate.accuracy(partly, truth) == (1.0, 32 * 64)
+
+
+def test_binocular_matching_is_the_trinocular_rule_without_the_left_camera():
+    rng = np.random.default_rng(1)
+    shape = (16, 40)
+    config = StereoConfig(width=40, height=16, max_disparity=8, lanes=8)
+    pair = (rng.random(shape) < 0.2, rng.random(shape) < 0.2)
+    everything = (np.ones(shape, bool), np.ones(shape, bool))
+    from trinocular.sim import model
+    expected = model.match(pair, pair, everything, config)     # L always set: binocular
+    got = evaluate.match_binocular(pair, pair, config)
+    np.testing.assert_array_equal(got[0], expected[0])
+    np.testing.assert_array_equal(got[1], expected[1])
+
+
+def test_quick_run_writes_the_report(tmp_path):
+    proc = trinocular("evaluate", "--quick", "--out", tmp_path, "--data", DATA / "tsukuba")
+    assert proc.returncode == 0, proc.stderr
+    text = (tmp_path / "evaluation.md").read_text()
+    for heading in ("## Summary", "## Synthetic road scenes", "## Real images: Tsukuba",
+                    "## Ablations", "## Time per frame", "## Pictures", "## Gateware"):
+        assert heading in text, heading
+    assert "| 20 m | 1 | 9.6 |" in text
+    assert "1 of 1 sample scenes" in text
+    for picture in ("distance.png", "scene_20m_light1_disparity.png",
+                    "scene_20m_light1_histogram.png"):
+        assert (tmp_path / picture).stat().st_size > 1000, picture
+    assert "lead vehicles within ±1 disparity" in proc.stdout
