@@ -209,7 +209,8 @@ def _summary(config, cases, tsukuba):
             key = (c.distance, c.illumination)
             misses[key] = misses.get(key, 0) + 1
     if misses:
-        listed = ", ".join(f"{d:g} m at light {i:g} ({n}×)" for (d, i), n in sorted(misses.items()))
+        listed = ", ".join(f"{d:g} m at light {i:g} ({n}×)"
+                           for (d, i), n in sorted(misses.items()))
         lines.append(f"- Missed or off by more than one disparity: {listed}.")
     else:
         lines.append("- No lead vehicle missed or off by more than one disparity.")
@@ -227,10 +228,10 @@ def _summary(config, cases, tsukuba):
         core = tsukuba.get((1, config.max_disparity))
         bm = tsukuba.get((1, config.max_disparity, "StereoBM"))
         lines.append(
-            f"- Tsukuba (col2/3/4, Dmax {config.max_disparity}): {core:.3f} of the core's matches "
-            f"are within 1 px; StereoBM on the same pixels {bm:.3f}, so the paper's method "
-            f"loses by {bm - core:.3f} (table below). The rule that keeps the largest disparity that hit (§4.3, for safety) "
-            "turns every chance triple coincidence at a larger disparity into a nearer, wrong "
+            f"- Tsukuba (col2/3/4, Dmax {config.max_disparity}): {core:.3f} of the core's "
+            f"matches are within 1 px; StereoBM on the same pixels {bm:.3f}, so the paper's "
+            f"method loses by {bm - core:.3f} (table below). The rule that keeps the largest "
+            "disparity that hit (§4.3, for safety) turns every chance triple coincidence at a larger disparity into a nearer, wrong "
             "match; on a scene whose true disparities are 5 to 14 px, a Dmax of 96 offers many.")
     return lines
 
