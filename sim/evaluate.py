@@ -232,7 +232,8 @@ def _summary(config, cases, tsukuba):
             f"matches are within 1 px; StereoBM on the same pixels {bm:.3f}, so the paper's "
             f"method loses by {bm - core:.3f} (table below). The rule that keeps the largest "
             "disparity that hit (§4.3, for safety) turns every chance triple coincidence at a "
-            "larger disparity into a nearer, wrong match; on a scene whose true disparities are 5 to 14 px, a Dmax of 96 offers many.")
+            "larger disparity into a nearer, wrong match; on a scene whose true disparities are "
+            "5 to 14 px, a Dmax of 96 offers many.")
     return lines
 
 
