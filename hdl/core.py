@@ -64,9 +64,9 @@ class StereoCore(wiring.Component):
     frame : Out(8)
         Number of the frame taken (or about to be), counting the cameras' frames from 1.
 
-    The latency from a frame's last pixel to ``done`` is the feature extractors' latency, the
-    matching of the last row group and its output (:attr:`Matcher.cycles_per_frame`), and at
-    most :attr:`PostFilter.max_cycles_to_done`.
+    From a frame's first pixel to its last pixel on ``o`` the core takes
+    :attr:`map_cycles_per_frame` cycles (for cameras without gaps and ``o`` always ready), and
+    ``done`` follows within :attr:`PostFilter.max_cycles_to_done` cycles of that last pixel.
     """
 
     def __init__(self, config):
@@ -103,8 +103,10 @@ class StereoCore(wiring.Component):
         For cameras without gaps and ``o`` always ready: the first row group through the
         extractors (``lanes · W`` pixels, :attr:`FeatureExtractor.latency` and its
         ``pipeline_cycles``, one more for the centre's widening), then
-        :attr:`Matcher.cycles_per_frame`; the cameras deliver a row group every
-        ``lanes · W`` cycles, never slower than the matcher takes one, so it never waits again.
+        :attr:`Matcher.cycles_per_frame`. After the first group the cameras deliver one every
+        ``R = lanes · W`` cycles, and the matcher's pace per group is ``max(S, R)`` (matching,
+        or sending a group out at one pixel a cycle), never faster than the cameras, so the
+        arrival of the later groups never adds to the count.
         ``done`` follows within :attr:`PostFilter.max_cycles_to_done`.
         """
         return map_cycles_per_frame(self._config)

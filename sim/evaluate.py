@@ -201,8 +201,10 @@ def _summary(config, cases, tsukuba):
     day = [c for c in cases if c.distance is not None and c.distance <= 60 and
            c.illumination == 1.0]
     ok = sum(c.within_quantisation for c in day)
-    lines.append(f"- Day light, lead vehicle 5 to 60 m: **{ok} of {len(day)}** within ±1 "
-                 "disparity of the truth.")
+    swept = sorted({c.distance for c in day})
+    if swept:
+        lines.append(f"- Day light, lead vehicle {swept[0]:g} to {swept[-1]:g} m: **{ok} of "
+                     f"{len(day)}** within ±1 disparity of the truth.")
     misses = {}
     for c in cases:
         if c.distance is not None and not c.within_quantisation:
@@ -230,10 +232,11 @@ def _summary(config, cases, tsukuba):
         lines.append(
             f"- Tsukuba (col2/3/4, Dmax {config.max_disparity}): {core:.3f} of the core's "
             f"matches are within 1 px; StereoBM on the same pixels {bm:.3f}, so the paper's "
-            f"method loses by {bm - core:.3f} (table below). The rule that keeps the largest "
-            "disparity that hit (§4.3, for safety) turns every chance triple coincidence at a "
-            "larger disparity into a nearer, wrong match; on a scene whose true disparities are "
-            "5 to 14 px, a Dmax of 96 offers many.")
+            f"method {'loses' if bm > core else 'wins'} by {abs(bm - core):.3f} (table "
+            "below)." + (" The rule that keeps the largest disparity that hit (§4.3, for "
+                         "safety) turns every chance triple coincidence at a larger disparity "
+                         "into a nearer, wrong match; on a scene whose true disparities are 5 "
+                         "to 14 px, a Dmax of 96 offers many." if bm > core else ""))
     return lines
 
 
@@ -393,8 +396,9 @@ def _confirm_on_verilator(config, specs):
         reference = model.run_model(config, scene.left, scene.center, scene.right)
         result = run_verilator(config, scene.left, scene.center, scene.right)
         same = all(np.array_equal(result.maps[k], reference.maps[k]) for k in reference.maps)
-        same &= (result.found, result.nearest_disparity) == (reference.peak.found,
-                                                              reference.peak.disparity)
+        same &= (result.found, result.nearest_disparity, result.peak_count,
+                 result.distance_cm) == (reference.peak.found, reference.peak.disparity,
+                                         reference.peak.peak_count, reference.distance_cm)
         confirmed += same
     return confirmed
 

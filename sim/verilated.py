@@ -104,7 +104,8 @@ def _build_key(config, harness, version):
     """A hash of everything the build depends on, computed without exporting the Verilog.
 
     The Verilog is a function of the configuration, the gateware's sources and this module's
-    probe; the binary also of the harness, the Verilator version and the build flags.
+    probe (whose tap names come from ``drive.FEATURE_PORTS``); the binary also of the harness,
+    the Verilator version and the build flags.
     """
     import json
 
@@ -114,8 +115,8 @@ def _build_key(config, harness, version):
     sources = [resources.files("trinocular.hdl").joinpath(name)
                for name in sorted(p.name for p in resources.files("trinocular.hdl").iterdir())
                if name.endswith(".py")]
-    sources += [resources.files("trinocular.sim").joinpath(n) for n in ("export.py",
-                                                                        "verilated.py")]
+    sources += [resources.files("trinocular.sim").joinpath(n)
+                for n in ("export.py", "verilated.py", "drive.py")]
     for part in [json.dumps(config.to_dict(), sort_keys=True), harness, version, _MAKEFLAGS,
                  amaranth.__version__, *(source.read_text() for source in sources)]:
         digest.update(part.encode())

@@ -148,9 +148,11 @@ def test_run_defaults_to_verilator(tmp_path, small_images):
 
 def test_small_frames_match_the_amaranth_simulator_frame_for_frame(small_images):
     # run_core and the harness feed identical stimuli: their cycle counts agree exactly.
+    # Camera gaps and back-pressure on the map stream, the same cycles in both.
     left, center, right = small_images["random"]
-    (amaranth,) = run_core(SMALL, [(left, center, right)], gaps=0.2, seed=3)
-    verilog = verilated.run(SMALL, left, center, right, gaps=0.2, seed=3, quiet=True)
+    (amaranth,) = run_core(SMALL, [(left, center, right)], gaps=0.2, stalls=0.3, seed=3)
+    verilog = verilated.run(SMALL, left, center, right, gaps=0.2, stalls=0.3, seed=3,
+                            quiet=True)
     for key in ("disparity", "multi", "histogram"):
         np.testing.assert_array_equal(verilog[key], amaranth[key])
     assert verilog["result"] == amaranth["result"]
