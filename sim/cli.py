@@ -283,7 +283,18 @@ def cmd_evaluate(args):
     from .evaluate import evaluate
 
     out = _check_out_dir(args.out)
-    data = Path(args.data) if args.data else _default_data()
+    if args.seeds is not None and args.seeds < 1:
+        raise InputError(f"--seeds must be at least 1, not {args.seeds}")
+    if args.data:
+        data = Path(args.data)
+        if not (data / "truedisp.row3.col3.pgm").is_file():
+            raise InputError(f"--data {data}: no Tsukuba set there "
+                             "(truedisp.row3.col3.pgm and scene1.row3.col1…5.ppm)")
+    else:
+        data = _default_data()
+        if data is None:
+            print("trinocular evaluate: note: no Tsukuba set found (give --data DIR); "
+                  "the report leaves it out", file=sys.stderr)
     figures = evaluate(out, quick=args.quick, seeds=args.seeds, data_dir=data,
                        verilator=not args.no_verilator)
     cases = figures["cases"]

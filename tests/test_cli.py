@@ -46,12 +46,13 @@ def triplet(tmp_path_factory):
     return [out / f"{cam}.png" for cam in ("left", "center", "right")]
 
 
-@pytest.mark.parametrize("command", [[], ["scene"], ["run"], ["demo"]])
+@pytest.mark.parametrize("command", [[], ["scene"], ["run"], ["demo"], ["verilog"],
+                                     ["evaluate"]])
 def test_help_on_every_command(command):
     proc = trinocular(*command, "--help")
     assert proc.returncode == 0
     assert "usage: trinocular" in proc.stdout
-    if command:
+    if command and command != ["evaluate"]:     # evaluate uses the default configuration
         assert "--max-disparity" in proc.stdout and "--lanes" in proc.stdout
 
 

@@ -9,7 +9,7 @@ from trinocular.sim import evaluate
 from trinocular.sim.scene import SceneSpec
 
 from conftest import DATA
-from test_cli import trinocular
+from test_cli import assert_one_line_error, trinocular
 
 CONFIG = StereoConfig()
 
@@ -67,3 +67,11 @@ def test_quick_run_writes_the_report(tmp_path):
                     "scene_20m_light1_histogram.png"):
         assert (tmp_path / picture).stat().st_size > 1000, picture
     assert "lead vehicles within ±1 disparity" in proc.stdout
+
+
+def test_bad_seeds_and_data_are_one_line_errors(tmp_path):
+    assert_one_line_error(trinocular("evaluate", "--quick", "--seeds", "0", "--out", tmp_path),
+                          "--seeds must be at least 1")
+    assert_one_line_error(trinocular("evaluate", "--quick", "--data", tmp_path / "nothing",
+                                     "--out", tmp_path), "no Tsukuba set there")
+    assert not (tmp_path / "evaluation.md").exists()
