@@ -8,7 +8,7 @@ from .config import require_config
 from .matcher import match_layout
 from .tables import DISTANCE_BITS, distance_table, lateral_limit_table
 
-__all__ = ["PostFilter", "result_layout", "histogram_layout"]
+__all__ = ["PostFilter", "result_layout", "histogram_layout", "max_cycles_to_done"]
 
 
 def result_layout(config):
@@ -24,6 +24,14 @@ def result_layout(config):
 def histogram_layout(config):
     """One bin of the histogram stream: ``count`` of bin ``d``, ``first`` on ``d = 0``."""
     return data.StructLayout({"count": range(config.width * config.height + 1), "first": 1})
+
+
+def max_cycles_to_done(config):
+    """:attr:`PostFilter.max_cycles_to_done` of ``config``."""
+    # A peak d* in min_disparity … min_disparity + w: entering the scan, a scan of
+    # Dmax − d* + w + 2 cycles, a locate of d* + w − min_disparity + 1, the table lookup, the
+    # `done` register. Finding nothing takes w + 1 cycles less.
+    return config.max_disparity - config.min_disparity + 2 * config.histogram_window + 6
 
 
 class PostFilter(wiring.Component):
@@ -83,12 +91,7 @@ class PostFilter(wiring.Component):
     @property
     def max_cycles_to_done(self):
         """Most cycles from a frame's last pixel to ``done``."""
-        c = self._config
-        w = c.histogram_window
-        # A peak d* in min_disparity … min_disparity + w: entering the scan, a scan of
-        # Dmax − d* + w + 2 cycles, a locate of d* + w − min_disparity + 1, the table lookup, the
-        # `done` register. Finding nothing takes w + 1 cycles less.
-        return c.max_disparity - c.min_disparity + 2 * w + 6
+        return max_cycles_to_done(self._config)
 
     @property
     def readout_cycles(self):
