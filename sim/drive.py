@@ -23,7 +23,7 @@ __all__ = [
     "CLOCK_PERIOD", "gap_pattern", "stream_put", "collect", "decoder", "simulate", "raster",
     "run_window_unit",
     "run_feature_extractors", "FEATURE_PORTS", "collect_ready", "run_core", "field_reader",
-    "run_matcher", "run_post_filter",
+    "run_matcher", "run_post_filter", "camera_gaps", "ready_pattern",
 ]
 
 #: Simulated clock period, seconds (a 100 MHz pixel clock; only VCD time stamps depend on it).
@@ -43,6 +43,34 @@ def gap_pattern(count, probability, seed, max_gap=4):
     rng = np.random.default_rng(seed)
     gaps = rng.integers(1, max_gap + 1, size=count)
     return np.where(rng.random(count) < probability, gaps, 0)
+
+
+def camera_gaps(count, probability, seed, frame, camera):
+    """The gap pattern of frame ``frame`` on camera number ``camera`` (0 = left) of a run.
+
+    One seeding scheme for the core's testbenches and the Verilator harness, so that the same
+    arguments give both simulators the same stimulus, cycle for cycle.
+    """
+    return gap_pattern(count, probability, seed + 17 * frame + camera)
+
+
+def ready_pattern(stalls, seed):
+    """``ready`` of a back-pressured stream on each cycle (cyclic): low on a seeded random
+    fraction ``stalls`` of the cycles, shared by the testbenches and the Verilator harness."""
+    if not stalls:
+        return np.ones(1, dtype=np.uint8)
+    return (np.random.default_rng(seed + 5).random(1 << 16) >= stalls).astype(np.uint8)
+
+
+def _finisher(dut, sent):
+    """A testbench that ends the run once every camera has sent its frames and ``dut`` is
+    ready again (the last frame taken is through), two cycles later."""
+    async def finisher(ctx):
+        await ctx.tick()
+        while len(sent) < len(CAMERAS) or not ctx.get(dut.ready):
+            await ctx.tick()
+        await ctx.tick().repeat(2)
+    return finisher
 
 
 async def stream_put(ctx, stream, elements, gaps=None):
@@ -353,20 +381,12 @@ def run_core(config, triplets, *, gaps=0.0, stalls=0.0, seed=0, wait_ready=True,
                     await ctx.tick().until(core.ready)
                 elements = raster(triplet[k], layout_in)
                 await stream_put(ctx, port, elements,
-                                 gap_pattern(len(elements), gaps, seed + 17 * n + k))
+                                 camera_gaps(len(elements), gaps, seed, n, k))
             sent.append(camera)
         return run
 
-    async def finisher(ctx):
-        await ctx.tick()
-        while len(sent) < len(CAMERAS) or not ctx.get(core.ready):
-            await ctx.tick()
-        await ctx.tick().repeat(2)
-
     async def map_consumer(ctx):
-        # Back-pressure: `ready` low on a seeded random fraction `stalls` of the cycles.
-        rng = np.random.default_rng(seed + 5)
-        pattern = (rng.random(1 << 16) >= stalls).astype(int).tolist() if stalls else [1]
+        pattern = ready_pattern(stalls, seed).tolist()
         k = 0
         ctx.set(core.o.ready, pattern[0])
         async for _, _, valid, ready, raw, number in ctx.tick().sample(
@@ -442,8 +462,8 @@ def run_core(config, triplets, *, gaps=0.0, stalls=0.0, seed=0, wait_ready=True,
               **{f"{camera}_features": {port: getattr(core.extractors[camera], port)
                                         for port in ("gradient", "edges")}
                  for camera in CAMERAS}}
-    simulate(core, *[producer(k, camera) for k, camera in enumerate(CAMERAS)], finisher,
-             background=background, vcd=vcd, traces=traces)
+    simulate(core, *[producer(k, camera) for k, camera in enumerate(CAMERAS)],
+             _finisher(core, sent), background=background, vcd=vcd, traces=traces)
 
     frames = []
     for k, (number, raw) in enumerate(pixel_log):
@@ -513,13 +533,12 @@ def run_matcher(config, frames, *, gaps=0.0, stalls=0.0, seed=0, delays=None):
                     await ctx.tick().until(dut.ready)
                 elements = raster(_packed(frame[camera]), layout_in)
                 await stream_put(ctx, port, elements,
-                                 gap_pattern(len(elements), gaps, seed + 17 * n + k))
+                                 camera_gaps(len(elements), gaps, seed, n, k))
             sent.append(camera)
         return run
 
     async def consumer(ctx):
-        rng = np.random.default_rng(seed + 5)
-        pattern = (rng.random(1 << 16) >= stalls).astype(int).tolist() if stalls else [1]
+        pattern = ready_pattern(stalls, seed).tolist()
         ctx.set(dut.o.ready, pattern[0])
         async for _, _, valid, ready, busy, raw, number in ctx.tick().sample(
                 dut.o.valid, dut.o.ready, dut.busy, dut.o.payload.as_value(), dut.frame):
@@ -533,13 +552,7 @@ def run_matcher(config, frames, *, gaps=0.0, stalls=0.0, seed=0, delays=None):
             clock[0] += 1
             ctx.set(dut.o.ready, pattern[clock[0] % len(pattern)])
 
-    async def finisher(ctx):
-        await ctx.tick()
-        while len(sent) < 3 or not ctx.get(dut.ready):
-            await ctx.tick()
-        await ctx.tick().repeat(2)
-
-    simulate(dut, *[producer(k, c) for k, c in enumerate(CAMERAS)], finisher,
+    simulate(dut, *[producer(k, c) for k, c in enumerate(CAMERAS)], _finisher(dut, sent),
              background=[consumer])
     taken = []
     for number, raw in log:

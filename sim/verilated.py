@@ -32,7 +32,15 @@ from ..hdl.matcher import match_layout
 from ..hdl.post_filter import histogram_layout, result_layout
 from ..hdl.raster import EDGE_LAYOUT, input_layout
 from ..hdl.tables import GRADIENT_BITS
-from .drive import FEATURE_PORTS, _maps_of, _unpack, decoder, field_reader, gap_pattern
+from .drive import (
+    FEATURE_PORTS,
+    _maps_of,
+    _unpack,
+    camera_gaps,
+    decoder,
+    field_reader,
+    ready_pattern,
+)
 from .export import ports_of, to_verilog
 from .result import InputError
 
@@ -190,11 +198,9 @@ def run(config, left, center, right, *, gaps=0.0, stalls=0.0, seed=0, max_cycles
     if max_cycles is None:
         max_cycles = 20 * (pixels + map_cycles_per_frame(config)) + 10_000
     images = np.stack([np.asarray(i, dtype=np.uint8).ravel() for i in (left, center, right)])
-    gap_rows = np.stack([gap_pattern(pixels, gaps, seed + 17 * 0 + k).astype(np.uint8)
+    gap_rows = np.stack([camera_gaps(pixels, gaps, seed, 0, k).astype(np.uint8)
                          for k in range(3)])
-    rng = np.random.default_rng(seed + 5)
-    stall = ((rng.random(1 << 16) >= stalls).astype(np.uint8) if stalls
-             else np.ones(1, dtype=np.uint8))
+    stall = ready_pattern(stalls, seed)
     with tempfile.TemporaryDirectory(prefix="trinocular-") as tmp:
         tmp = Path(tmp)
         with open(tmp / "in.bin", "wb") as f:
