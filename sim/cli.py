@@ -13,7 +13,7 @@ from pathlib import Path
 
 from ..hdl.config import StereoConfig
 from . import api, backends
-from .result import InputError
+from .result import InputError, write_atomically
 
 __all__ = ["main", "build_parser"]
 
@@ -118,12 +118,7 @@ def _backend_options(args):
         return {"progress": True} if args.backend == "verilator" else {}
     options = {"progress": True}
     if args.vcd is not None:
-        vcd = Path(args.vcd)
-        if vcd.is_dir():
-            raise InputError(f"--vcd {vcd}: is a directory")
-        if not vcd.parent.is_dir():
-            raise InputError(f"--vcd {vcd}: no such directory {vcd.parent}")
-        options["vcd"] = vcd
+        options["vcd"] = _check_out_file("--vcd", args.vcd)
     return options
 
 
@@ -160,6 +155,16 @@ def _scene_spec(args):
         )
     except (TypeError, ValueError) as exc:
         raise InputError(str(exc)) from None
+
+
+def _check_out_file(flag, path):
+    """The path an option names for a file to write: not a directory, in one that exists."""
+    out = Path(path)
+    if out.is_dir():
+        raise InputError(f"{flag} {out}: is a directory")
+    if not out.parent.is_dir():
+        raise InputError(f"{flag} {out}: no such directory {out.parent}")
+    return out
 
 
 def _check_out_dir(path):
@@ -261,10 +266,7 @@ def cmd_verilog(args):
     from .export import make_unit, to_verilog
 
     config = _make_config(args)
-    out = Path(args.output) if args.output else None
-    if out is not None and (out.is_dir() or not out.parent.is_dir()):
-        raise InputError(f"-o {out}: " + ("is a directory" if out.is_dir()
-                                          else f"no such directory {out.parent}"))
+    out = _check_out_file("-o", args.output) if args.output else None
     name = "trinocular_core" if args.unit == "core" else f"trinocular_{args.unit}"
     print(f"trinocular verilog: converting {args.unit} ({config.width}x{config.height}, "
           f"Dmax {config.max_disparity}) ...", file=sys.stderr, flush=True)
@@ -272,9 +274,7 @@ def cmd_verilog(args):
     if out is None:
         sys.stdout.write(text)
     else:
-        tmp = out.with_name(out.name + ".tmp")
-        tmp.write_text(text)
-        tmp.replace(out)
+        write_atomically(out, text)
         print(f"wrote {out}: module {name}", file=sys.stderr)
     return 0
 
@@ -312,19 +312,13 @@ def cmd_synth(args):
     config = _make_config(args)
     if args.freq <= 0:
         raise InputError(f"--freq must be a positive number of MHz, not {args.freq:g}")
-    if args.json:
-        target = Path(args.json)
-        if target.is_dir() or not target.parent.is_dir():
-            raise InputError(f"--json {target}: " + ("is a directory" if target.is_dir()
-                                                     else f"no such directory {target.parent}"))
+    target = _check_out_file("--json", args.json) if args.json else None
     result = synthesize(config, device=args.device, freq_mhz=args.freq, work_dir=args.keep)
     for line in report_text(result):
         print(line)
-    if args.json:
-        tmp = Path(args.json).with_name(Path(args.json).name + ".tmp")
-        tmp.write_text(json.dumps(result, indent=2) + "\n")
-        tmp.replace(args.json)
-        print(f"wrote {args.json}")
+    if target is not None:
+        write_atomically(target, json.dumps(result, indent=2) + "\n")
+        print(f"wrote {target}")
     return 0
 
 

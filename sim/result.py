@@ -9,7 +9,7 @@ import numpy as np
 
 from ..hdl.config import StereoConfig
 
-__all__ = ["InputError", "StereoResult", "MAP_DTYPES"]
+__all__ = ["InputError", "StereoResult", "MAP_DTYPES", "write_atomically"]
 
 #: Every map a run writes as ``.npy``, with its dtype.
 MAP_DTYPES = {
@@ -23,6 +23,15 @@ MAP_DTYPES = {
     "histogram": np.int64,
     "windowed_histogram": np.int64,
 }
+
+
+def write_atomically(path, text):
+    """Write ``text`` to ``path`` through a temporary file beside it, so that ``path`` either
+    holds the whole text or is left as it was."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
 
 
 class InputError(Exception):
@@ -102,6 +111,4 @@ class StereoResult:
         if pictures and center is not None:
             from . import pictures as pics
             pics.write_pictures(out, center, self)
-        tmp = out / "result.json.tmp"
-        tmp.write_text(json.dumps(self.to_json(), indent=2) + "\n")
-        os.replace(tmp, out / "result.json")
+        write_atomically(out / "result.json", json.dumps(self.to_json(), indent=2) + "\n")
