@@ -75,23 +75,16 @@ def accuracy(disparity, truth, mask=None):
 def match_binocular(right, center, config):
     """Ablation, not the paper's method: centre–right matching only, ``R(x−d) & C'(x)``.
 
-    The same D / M rules as :func:`trinocular.sim.model.match`, without the left camera's
-    confirmation (the "dual matching" of §4.3).
+    :func:`trinocular.sim.model.match` with a left camera that confirms every pixel, so the
+    left camera's confirmation (the "dual matching" of §4.3) drops out and the D / M rules stay.
     """
-    def packed(pair):
-        return pair[0].astype(np.uint8) | (pair[1].astype(np.uint8) << 1)
+    everywhere = np.ones_like(np.asarray(center[0], dtype=bool))
+    return model.match(right, center, (everywhere, everywhere), config)
 
-    r = packed(right)
-    c = packed((model.widen(center[0]), model.widen(center[1])))
-    h, w = c.shape
-    best = np.full((h, w), model.NO_MATCH, dtype=np.int16)
-    hits = np.zeros((h, w), dtype=np.uint16)
-    for d in range(config.max_disparity + 1):
-        cols = slice(d, w - d)
-        hit = (r[:, :w - 2 * d] & c[:, cols]) != 0
-        hits[:, cols] += hit
-        np.copyto(best[:, cols], np.int16(d), where=hit)
-    return best, hits > 1
+
+def _nearest(disparity, config):
+    """The post filter's result for a disparity map (:func:`trinocular.sim.model.post_filter`)."""
+    return model.post_filter(disparity, config)[2]
 
 
 def peer_disparity(kind, center, right, config):
@@ -113,11 +106,6 @@ def peer_disparity(kind, center, right, config):
     return np.where((raw >= 0) & (d <= config.max_disparity), d, -1).astype(np.int16)
 
 
-def _post_filter(disparity, config):
-    hist = model.histogram(disparity, config)
-    return model.nearest_peak(hist, model.window_histogram(hist, config), config)
-
-
 def scene_case(config, spec, peers=True, table=None):
     """Render ``spec``, run the model (and the peers on the same centre edge pixels)."""
     scene = render_scene(config, spec)
@@ -129,7 +117,7 @@ def scene_case(config, spec, peers=True, table=None):
         edges = result.maps["segments_center_pos"] | result.maps["segments_center_neg"]
         for kind in ("StereoBM", "StereoSGBM"):
             d = peer_disparity(kind, scene.center, scene.right, config)
-            p = _post_filter(np.where(edges, d, -1), config)
+            p = _nearest(np.where(edges, d, -1), config)
             peer[kind] = config.distance_m(p.disparity) if p.found else None
     case = Case(spec.lead_distance_m, spec.illumination, spec.second_vehicle_m, spec.seed,
                 true_d, peak.found, peak.disparity, result.distance_m, peer)
@@ -311,7 +299,7 @@ def _ablation_section(config, seeds, distances):
                 known = (disparity >= 0) & (scene.disparity > 0)
                 total += int(known.sum())
                 good += int((np.abs(disparity - scene.disparity) <= 1)[known].sum())
-                peak = _post_filter(disparity, c)
+                peak = _nearest(disparity, c)
                 found += peak.found and abs(peak.disparity - scene.truth["lead_disparity"]) <= 1
                 n += 1
         rows.append([name, total, f"{1 - good / max(total, 1):.3f}", f"{found}/{n}"])

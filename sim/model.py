@@ -17,7 +17,8 @@ from ..hdl.tables import distance_table, gradient_table, lateral_limit_table, pr
 
 __all__ = [
     "column_sums", "gradient", "thin", "segment_filter", "features", "widen", "match",
-    "histogram", "window_histogram", "nearest_peak", "PeakResult", "ModelResult", "stereo",
+    "histogram", "window_histogram", "nearest_peak", "post_filter", "PeakResult", "ModelResult",
+    "stereo",
     "run_model",
     "NO_MATCH", "CAMERAS",
 ]
@@ -282,6 +283,13 @@ class ModelResult:
         return int(distance_table(self.config)[self.peak.disparity]) if self.peak.found else 0
 
 
+def post_filter(disparity, config):
+    """Post filtering of a disparity map (§4.1): ``(histogram, windowed histogram, peak)``."""
+    hist = histogram(disparity, config)
+    windowed = window_histogram(hist, config)
+    return hist, windowed, nearest_peak(hist, windowed, config)
+
+
 def stereo(config, segments):
     """Matching and post filtering (§4.3, §4.1) of the three cameras' segment maps.
 
@@ -290,11 +298,10 @@ def stereo(config, segments):
     ``windowed_histogram``; ``peak`` is the :class:`PeakResult`.
     """
     disparity, multi = match(segments["right"], segments["center"], segments["left"], config)
-    hist = histogram(disparity, config)
-    windowed = window_histogram(hist, config)
+    hist, windowed, peak = post_filter(disparity, config)
     maps = {"disparity": disparity, "multi": multi, "histogram": hist,
             "windowed_histogram": windowed}
-    return maps, nearest_peak(hist, windowed, config)
+    return maps, peak
 
 
 def run_model(config, left, center, right, table=None):

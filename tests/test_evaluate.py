@@ -41,17 +41,28 @@ def test_a_wrong_disparity_map_drops_the_accuracy():
     assert evaluate.accuracy(partly, truth) == (1.0, 32 * 64)
 
 
-def test_binocular_matching_is_the_trinocular_rule_without_the_left_camera():
+def test_binocular_matching_against_a_brute_force_reference():
+    # Centre–right only: D = the largest d with R(x−d) & C'(x) in some polarity, M = > 1 such d.
     rng = np.random.default_rng(1)
-    shape = (16, 40)
     config = StereoConfig(width=40, height=16, max_disparity=8, lanes=8)
-    pair = (rng.random(shape) < 0.2, rng.random(shape) < 0.2)
-    everything = (np.ones(shape, bool), np.ones(shape, bool))
-    from trinocular.sim import model
-    expected = model.match(pair, pair, everything, config)     # L always set: binocular
-    got = evaluate.match_binocular(pair, pair, config)
-    np.testing.assert_array_equal(got[0], expected[0])
-    np.testing.assert_array_equal(got[1], expected[1])
+    shape = (config.height, config.width)
+    right = (rng.random(shape) < 0.2, rng.random(shape) < 0.2)
+    center = (rng.random(shape) < 0.2, rng.random(shape) < 0.2)
+    disparity, multi = evaluate.match_binocular(right, center, config)
+    for y in range(config.height):
+        for x in range(config.width):
+            hits = []
+            for d in range(config.max_disparity + 1):
+                if not d <= x <= config.width - 1 - d:
+                    continue
+                for r, c in zip(right, center):
+                    widened = c[y, max(x - 1, 0):x + 2].any()
+                    if r[y, x - d] and widened:
+                        hits.append(d)
+                        break
+            assert disparity[y, x] == (max(hits) if hits else -1), (y, x)
+            assert multi[y, x] == (len(hits) > 1), (y, x)
+    assert (disparity >= 0).sum() > 50 and multi.any()
 
 
 def test_quick_run_writes_the_report(tmp_path):
