@@ -10,7 +10,7 @@ frame) and :func:`run_feature_extractors` (the three cameras through
 from pathlib import Path
 
 import numpy as np
-from amaranth.hdl import Elaboratable, Module, Shape
+from amaranth.hdl import Elaboratable, Module, Shape, signed
 from amaranth.lib import data
 from amaranth.sim import Simulator
 
@@ -18,12 +18,14 @@ from ..hdl.core import CAMERAS, StereoCore
 from ..hdl.feature_extractor import FeatureExtractor
 from ..hdl.matcher import Matcher
 from ..hdl.post_filter import PostFilter
+from ..hdl.raster import EDGE_LAYOUT, input_layout
+from ..hdl.tables import GRADIENT_BITS
 
 __all__ = [
     "CLOCK_PERIOD", "gap_pattern", "stream_put", "collect", "decoder", "simulate", "raster",
     "run_window_unit",
     "run_feature_extractors", "FEATURE_PORTS", "collect_ready", "run_core", "field_reader",
-    "run_matcher", "run_post_filter", "camera_gaps", "ready_pattern",
+    "run_matcher", "run_post_filter", "camera_gaps", "ready_pattern", "feature_frame",
 ]
 
 #: Simulated clock period, seconds (a 100 MHz pixel clock; only VCD time stamps depend on it).
@@ -228,6 +230,22 @@ def _unpack(values, decode, config, edge):
     return flat.astype(np.int8).reshape(shape), firsts
 
 
+def feature_frame(values_by_port, config):
+    """One camera's frame of feature-extractor outputs, from the raw payloads of each port.
+
+    ``values_by_port`` maps a port of :data:`FEATURE_PORTS` to the raw payloads of that frame's
+    pixels. Returns ``(maps, firsts)``: ``maps[stage]`` is the gradient (int8) or a
+    ``(pos, neg)`` pair of bool maps, ``firsts[stage]`` the ``first`` flag of every pixel.
+    """
+    maps, firsts = {}, {}
+    for port, values in values_by_port.items():
+        stage = FEATURE_PORTS[port]
+        shape = signed(GRADIENT_BITS) if port == "gradient" else EDGE_LAYOUT
+        maps[stage], firsts[stage] = _unpack(values, decoder(input_layout(shape)), config,
+                                             edge=port != "gradient")
+    return maps, firsts
+
+
 def run_feature_extractors(config, cameras, *, frames=1, gaps=0.0, seed=0, table=None,
                            vcd=None, progress=None):
     """Run images through the three cameras' feature extractors in the Amaranth simulator.
@@ -291,17 +309,13 @@ def run_feature_extractors(config, cameras, *, frames=1, gaps=0.0, seed=0, table
     simulate(top, *testbenches, background=[clock], vcd=vcd, traces=traces)
 
     maps = {}
-    for name, unit in top.units.items():
-        per_frame = [{"firsts": {}} for _ in range(frames)]
-        for port, stage in FEATURE_PORTS.items():
-            decode = decoder(getattr(unit, port).payload.shape())
-            values = raw[name][port]
-            for f in range(frames):
-                image, firsts = _unpack(values[f * pixels:(f + 1) * pixels], decode, config,
-                                        edge=port != "gradient")
-                per_frame[f][stage] = image
-                per_frame[f]["firsts"][stage] = firsts
-        maps[name] = per_frame
+    for name in top.units:
+        maps[name] = []
+        for f in range(frames):
+            frame, firsts = feature_frame(
+                {port: values[f * pixels:(f + 1) * pixels]
+                 for port, values in raw[name].items()}, config)
+            maps[name].append({**frame, "firsts": firsts})
     return maps, cycles[0]
 
 
@@ -484,15 +498,11 @@ def run_core(config, triplets, *, gaps=0.0, stalls=0.0, seed=0, wait_ready=True,
     if features:
         for frame in frames:
             index = (frame["frame"] - 1) % 256
-            frame["features"] = {}
-            for camera in CAMERAS:
-                per_port = {}
-                for port, stage in FEATURE_PORTS.items():
-                    unit = getattr(core.extractors[camera], port)
-                    values = feature_log[camera][port][index * pixels:(index + 1) * pixels]
-                    per_port[stage], _ = _unpack(values, decoder(unit.payload.shape()), config,
-                                                 edge=port != "gradient")
-                frame["features"][camera] = per_port
+            frame["features"] = {
+                camera: feature_frame({port: values[index * pixels:(index + 1) * pixels]
+                                       for port, values in feature_log[camera].items()},
+                                      config)[0]
+                for camera in CAMERAS}
     return frames
 
 

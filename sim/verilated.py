@@ -25,19 +25,16 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
-from amaranth.hdl import Elaboratable, Module, Signal, signed
+from amaranth.hdl import Elaboratable, Module, Signal
 
 from ..hdl.core import CAMERAS, StereoCore, map_cycles_per_frame
 from ..hdl.matcher import match_layout
 from ..hdl.post_filter import histogram_layout, result_layout
-from ..hdl.raster import EDGE_LAYOUT, input_layout
-from ..hdl.tables import GRADIENT_BITS
 from .drive import (
     FEATURE_PORTS,
     _maps_of,
-    _unpack,
     camera_gaps,
-    decoder,
+    feature_frame,
     field_reader,
     ready_pattern,
 )
@@ -239,12 +236,9 @@ def run(config, left, center, right, *, gaps=0.0, stalls=0.0, seed=0, max_cycles
         "loop_seconds": loop_ns * 1e-9,
         "features": {},
     }
+    # The harness writes the taps camera by camera, each in FEATURE_PORTS order.
     taps_of = iter(taps)
     for camera in CAMERAS:
-        frame["features"][camera] = {}
-        for port, stage in FEATURE_PORTS.items():
-            shape = signed(GRADIENT_BITS) if port == "gradient" else EDGE_LAYOUT
-            frame["features"][camera][stage], _ = _unpack(
-                next(taps_of).tolist(), decoder(input_layout(shape)), config,
-                edge=port != "gradient")
+        frame["features"][camera], _ = feature_frame(
+            {port: next(taps_of).tolist() for port in FEATURE_PORTS}, config)
     return frame
