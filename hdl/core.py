@@ -19,9 +19,9 @@ CAMERAS = ("left", "center", "right")
 
 def map_cycles_per_frame(config):
     """:attr:`StereoCore.map_cycles_per_frame` of ``config``."""
-    latency = 3 * config.width + 4     # FeatureExtractor.latency
-    pipeline = 3                       # FeatureExtractor.pipeline_cycles
-    return (config.lanes * config.width + latency + pipeline + 1 +
+    latency = 3 * config.width + 6     # FeatureExtractor.latency
+    pipeline = 5                       # FeatureExtractor.pipeline_cycles
+    return (config.lanes * config.width + latency + pipeline + 3 +
             matcher_cycles_per_frame(config))
 
 
@@ -102,7 +102,9 @@ class StereoCore(wiring.Component):
 
         For cameras without gaps and ``o`` always ready: the first row group through the
         extractors (``lanes · W`` pixels, :attr:`FeatureExtractor.latency` and its
-        ``pipeline_cycles``, one more for the centre's widening), then
+        ``pipeline_cycles``, one more for the centre's widening, one for the
+        frame stores' write register and one for the matcher's registered count of delivered
+        groups), then
         :attr:`Matcher.cycles_per_frame`. After the first group the cameras deliver one every
         ``R = lanes · W`` cycles, and the matcher's pace per group is ``max(S, R)`` (matching,
         or sending a group out at one pixel a cycle), never faster than the cameras, so the

@@ -44,9 +44,9 @@ class FeatureExtractor(wiring.Component):
     edges : Out(raster stream of :data:`~trinocular.hdl.raster.EDGE_LAYOUT`)
         The thinned edges of every pixel, for inspection, in raster order like ``o``.
 
-    The latency of ``o`` is :attr:`latency` = ``3 · width + 4`` pixels (three rows and four
-    pixels) plus :attr:`pipeline_cycles` = 3 clock cycles: pixel ``n`` of a frame leaves
-    ``o`` three cycles after the cycle in which pixel ``n + latency`` enters, or in which the
+    The latency of ``o`` is :attr:`latency` = ``3 · width + 6`` pixels (three rows and six
+    pixels) plus :attr:`pipeline_cycles` = 5 clock cycles: pixel ``n`` of a frame leaves
+    ``o`` five cycles after the cycle in which pixel ``n + latency`` enters, or in which the
     front end would have taken it. The throughput is one pixel per clock cycle.
 
     Raises
@@ -79,8 +79,9 @@ class FeatureExtractor(wiring.Component):
 
     @property
     def pipeline_cycles(self):
-        """Clock cycles each unit's output register adds on top of :attr:`latency`."""
-        return 3
+        """Clock cycles the units' registers add on top of :attr:`latency`."""
+        return sum(unit.pipeline_cycles
+                   for unit in (self._gradient, self._thinning, self._segments))
 
     def elaborate(self, platform):
         m = Module()

@@ -2,14 +2,18 @@
 
 import numpy as np
 from amaranth.hdl import Cat, Module, Mux, Signal, signed
-from amaranth.lib import memory, wiring
+from amaranth.lib import data, memory, wiring
 from amaranth.lib.wiring import In, Out
 
 from .line_buffer import LineBuffer
 from .raster import RasterTracker, check_size, input_layout, output_layout, raster_signature
-from .tables import GRADIENT_BITS, GRADIENT_MAX, PROM_DEPTH, SUM_BITS
+from .tables import ADDRESS_BITS, GRADIENT_BITS, GRADIENT_MAX, PROM_DEPTH, SUM_BITS
 
 __all__ = ["Gradient"]
+
+#: Registers between an element's input and its output: the PROM address, the PROM's read
+#: register and the output register.
+PIPELINE_CYCLES = 3
 
 
 class Gradient(wiring.Component):
@@ -34,9 +38,11 @@ class Gradient(wiring.Component):
     o : Out(raster stream of signed 7-bit gradients)
         One element per input element; ``inside`` marks the pixels of a frame.
 
-    The latency is :attr:`latency` = ``width + 1`` elements (one row and one pixel: the window's
-    centre trails its lower right corner), and the output follows its input element by one clock
-    cycle (the ROM's read register); the throughput is one pixel per clock cycle.
+    The latency is :attr:`latency` = ``width + 2`` elements (one row and two pixels: the window's
+    centre trails its lower right corner, whose column is registered as it arrives), and the
+    output follows its input element by :attr:`pipeline_cycles` = 3 clock cycles (the PROM
+    address, the PROM's read register and the output register); the throughput is one pixel
+    per clock cycle.
 
     Raises
     ------
@@ -67,7 +73,12 @@ class Gradient(wiring.Component):
     @property
     def latency(self):
         """Elements between a pixel's input and its gradient's output."""
-        return self._width + 1
+        return self._width + 2
+
+    @property
+    def pipeline_cycles(self):
+        """Clock cycles from an element's input to the output it steps out."""
+        return PIPELINE_CYCLES
 
     def elaborate(self, platform):
         m = Module()
@@ -78,9 +89,13 @@ class Gradient(wiring.Component):
         m.submodules.lines = lines = LineBuffer(8, width, lines=2)
         m.d.comb += [lines.en.eq(step), lines.i.eq(pixel)]
 
-        # The vertical 1-2-1 sum of the current column, centred on the row above the input.
+        # The window's newest column, registered as it arrives (so no block RAM output feeds
+        # the adders), and its vertical 1-2-1 sum, centred on the row above the input's.
+        top, middle, bottom = (Signal(8, name=n) for n in ("top", "middle", "bottom"))
+        with m.If(step):
+            m.d.sync += [top.eq(lines.o[1]), middle.eq(lines.o[0]), bottom.eq(pixel)]
         column = Signal(SUM_BITS)
-        m.d.comb += column.eq(lines.o[1] + 2 * lines.o[0] + pixel)
+        m.d.comb += column.eq(top + 2 * middle + bottom)
         behind_1 = Signal(SUM_BITS)
         behind_2 = Signal(SUM_BITS)  # Ls of the centre; `column` is its Rs
         with m.If(step):
@@ -89,21 +104,35 @@ class Gradient(wiring.Component):
         m.submodules.rom = rom = memory.Memory(
             shape=signed(GRADIENT_BITS), depth=PROM_DEPTH, init=self._table)
         read = rom.read_port()
-        m.d.comb += [
-            read.addr.eq(Cat(column[3:], behind_2[3:])),  # (Ls >> 3) << 7 | (Rs >> 3)
-            read.en.eq(step),
-        ]
 
         m.submodules.tracker = tracker = RasterTracker(width, height, self.latency)
         m.d.comb += [tracker.step.eq(step), tracker.first.eq(self.i.payload.first)]
-        border = Signal()
-        m.d.sync += self.o.valid.eq(step)
+        # Three registers (a block RAM's clock-to-output time is most of a 100 MHz cycle, so
+        # no block RAM output feeds logic that feeds another): the PROM address, the PROM's
+        # read register, the output register. `address`, `read` and `self.o` each carry the
+        # pixel's border, first and inside flags along.
+        flags = data.StructLayout({"valid": 1, "border": 1, "first": 1, "inside": 1})
+        address = Signal(ADDRESS_BITS)
+        at_address = Signal(flags)
+        at_read = Signal(flags)
+        m.d.sync += at_address.valid.eq(step)
         with m.If(step):
             m.d.sync += [
-                border.eq((tracker.x == 0) | (tracker.x == width - 1) |
-                          (tracker.y == 0) | (tracker.y == height - 1)),
-                self.o.payload.first.eq(tracker.at_first),
-                self.o.payload.inside.eq(tracker.inside),
+                address.eq(Cat(column[3:], behind_2[3:])),   # (Ls >> 3) << 7 | (Rs >> 3)
+                at_address.border.eq((tracker.x == 0) | (tracker.x == width - 1) |
+                                     (tracker.y == 0) | (tracker.y == height - 1)),
+                at_address.first.eq(tracker.at_first),
+                at_address.inside.eq(tracker.inside),
             ]
-        m.d.comb += self.o.payload.data.eq(Mux(border, 0, read.data))
+        m.d.comb += [read.addr.eq(address), read.en.eq(at_address.valid)]
+        m.d.sync += at_read.valid.eq(at_address.valid)
+        with m.If(at_address.valid):
+            m.d.sync += at_read.eq(at_address)
+        m.d.sync += self.o.valid.eq(at_read.valid)
+        with m.If(at_read.valid):
+            m.d.sync += [
+                self.o.payload.data.eq(Mux(at_read.border, 0, read.data)),
+                self.o.payload.first.eq(at_read.first),
+                self.o.payload.inside.eq(at_read.inside),
+            ]
         return m

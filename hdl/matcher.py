@@ -39,10 +39,10 @@ def matching_cycles_per_group(config):
 
 
 def cycles_per_frame(config):
-    """``S + (G − 1) · max(S, R) + R + 2``: :attr:`Matcher.cycles_per_frame`."""
+    """``S + (G − 1) · max(S, R) + R + 5``: :attr:`Matcher.cycles_per_frame`."""
     s = matching_cycles_per_group(config)
     r = config.lanes * config.width
-    return s + (config.height // config.lanes - 1) * max(s, r) + r + 2
+    return s + (config.height // config.lanes - 1) * max(s, r) + r + 5
 
 
 class _Store(Elaboratable):
@@ -66,6 +66,8 @@ class _Store(Elaboratable):
         self.i = raster_signature(input_layout(EDGE_LAYOUT)).flip().create()
         self.capture = Signal()      # in: take the frame that starts now (its `first` pixel)
         self.frame = Signal(FRAME_BITS)  # out: number of the frame this camera is sending
+        self.next_frame = Signal(FRAME_BITS, init=1)  # out: frame + 1, from its own register
+        self.frame_after = Signal(FRAME_BITS)  # out: `frame` after this cycle
         self.groups = Signal(range(groups + 1))  # out: complete groups of the captured frame
         self.memory = memory.Memory(shape=self.word, depth=self.depth, init=[])
         self.reads = [self.memory.read_port() for _ in range(read_ports)]
@@ -82,10 +84,24 @@ class _Store(Elaboratable):
         base = Signal(range(self.depth + width))  # g · W of the current row
         capturing = Signal()
         pixel = self.i.payload.data
+        # Writes go through one register stage (`write` is driven from `sync`), and so does
+        # the count of complete groups, which must not run ahead of the memory.
+        w_addr = Signal.like(write.addr)
+        w_data = Signal.like(write.data)
+        w_en = Signal.like(write.en)
+        w_ends_group = Signal()
+        group_written = Signal()
+        m.d.sync += [write.addr.eq(w_addr), write.data.eq(w_data), write.en.eq(w_en),
+                     group_written.eq(w_ends_group)]
+        with m.If(group_written):
+            m.d.sync += self.groups.eq(self.groups + 1)
+        starting = self.i.valid & self.i.payload.first
+        m.d.comb += self.frame_after.eq(Mux(starting, self.next_frame, self.frame))
         with m.If(self.i.valid):
             with m.If(self.i.payload.first):
-                m.d.sync += [self.frame.eq(self.frame + 1), x.eq(1), lane.eq(0), base.eq(0),
-                             capturing.eq(self.capture)]
+                m.d.sync += [self.frame.eq(self.next_frame),
+                             self.next_frame.eq(self.next_frame + 1),
+                             x.eq(1), lane.eq(0), base.eq(0), capturing.eq(self.capture)]
                 with m.If(self.capture):
                     m.d.sync += self.groups.eq(0)
             with m.Elif(x == width - 1):
@@ -104,12 +120,11 @@ class _Store(Elaboratable):
 
         if not self._widen:
             m.d.comb += [
-                write.addr.eq(pbase + px),
-                write.data.eq(Cat(*[pixel] * lanes)),
-                write.en.eq(Mux(taking, 1 << plane, 0)),
+                w_addr.eq(pbase + px),
+                w_data.eq(Cat(*[pixel] * lanes)),
+                w_en.eq(Mux(taking, 1 << plane, 0)),
+                w_ends_group.eq(row_end & (plane == lanes - 1)),
             ]
-            with m.If(row_end & (plane == lanes - 1)):
-                m.d.sync += self.groups.eq(self.groups + 1)
             return m
 
         # Widening on write: C(x−2), C(x−1) of this row in registers.
@@ -135,17 +150,16 @@ class _Store(Elaboratable):
             ]
         with m.If(pending):
             m.d.comb += [
-                write.addr.eq(pending_addr),
-                write.data.eq(Cat(*[pending_value] * lanes)),
-                write.en.eq(1 << pending_lane),
+                w_addr.eq(pending_addr),
+                w_data.eq(Cat(*[pending_value] * lanes)),
+                w_en.eq(1 << pending_lane),
+                w_ends_group.eq(pending_ends_group),
             ]
-            with m.If(pending_ends_group):
-                m.d.sync += self.groups.eq(self.groups + 1)
         with m.Else():
             m.d.comb += [
-                write.addr.eq(pbase + px - 1),
-                write.data.eq(Cat(*[widened] * lanes)),
-                write.en.eq(Mux(taking & (px != 0), 1 << plane, 0)),
+                w_addr.eq(pbase + px - 1),
+                w_data.eq(Cat(*[widened] * lanes)),
+                w_en.eq(Mux(taking & (px != 0), 1 << plane, 0)),
             ]
         return m
 
@@ -247,8 +261,9 @@ class Matcher(wiring.Component):
 
         With the features stored and ``o`` always ready: each group is matched in ``S`` cycles
         and leaves in ``R = lanes · W``; a group's matching waits for the bank of the group two
-        before it to be emptied, so the frame takes ``S + (G − 1) · max(S, R) + R + 2``
-        (one cycle for the memory read of the gates, one for the output register).
+        before it to be emptied, so the frame takes ``S + (G − 1) · max(S, R) + R + 5``
+        (one cycle for the frame stores' read, one for the register after it, one each for the
+        bank read, the word register and the output register).
         """
         return cycles_per_frame(self._config)
 
@@ -288,23 +303,26 @@ class Matcher(wiring.Component):
         def ahead(a, b):  # frame number a is b or later (numbers wrap)
             return (a - b)[FRAME_BITS - 1] == 0
 
-        newest = Signal(FRAME_BITS)
-        fl, fc, fr = (stores[n].frame for n in ("left", "center", "right"))
-        m.d.comb += newest.eq(Mux(ahead(fl, fc), Mux(ahead(fl, fr), fl, fr),
-                                  Mux(ahead(fc, fr), fc, fr)))
+        # `upcoming` is the number of the first frame that no camera has started: the newest
+        # camera's frame + 1, registered from the counters' next values so that it is exact
+        # in every cycle (and the comparisons are off the path to the stores' write enables).
+        upcoming = Signal(FRAME_BITS, init=1)
+        fl, fc, fr = (stores[n].frame_after for n in ("left", "center", "right"))
+        newest = Mux(ahead(fl, fc), Mux(ahead(fl, fr), fl, fr), Mux(ahead(fc, fr), fc, fr))
+        m.d.sync += upcoming.eq(newest + 1)
         m.d.comb += self.ready.eq(idle & ~self.hold)
         # The frame to take: once armed, `target`; in the cycle of arming already the same
         # number, so that a camera starting a frame in that very cycle takes it.
         wanted = Signal(FRAME_BITS)
-        m.d.comb += wanted.eq(Mux(armed, target, newest + 1))
+        m.d.comb += wanted.eq(Mux(armed, target, upcoming))
         taking = Signal()
         m.d.comb += taking.eq(armed | self.ready)
         with m.If(self.ready & ~armed):
-            m.d.sync += [target.eq(newest + 1), armed.eq(1)]
+            m.d.sync += [target.eq(upcoming), armed.eq(1)]
         for name, store in stores.items():
             port = getattr(self, name)
             starts = (port.valid & port.payload.first & taking & ~taken[name] &
-                      ((store.frame + 1)[:FRAME_BITS] == wanted))
+                      (store.next_frame == wanted))
             m.d.comb += store.capture.eq(starts)
             with m.If(starts):
                 m.d.sync += taken[name].eq(1)
@@ -313,9 +331,11 @@ class Matcher(wiring.Component):
             m.d.sync += [t.eq(0) for t in taken.values()]
         m.d.comb += self.frame.eq(target)
 
-        available = Signal(range(groups + 1))  # groups delivered by all three cameras
+        # Groups delivered by all three cameras, registered (a cycle late is only cautious:
+        # the counts never fall while a frame is matched).
+        available = Signal(range(groups + 1))
         gl, gc, gr = (stores[n].groups for n in ("left", "center", "right"))
-        m.d.comb += available.eq(Mux(gl < gc, Mux(gl < gr, gl, gr), Mux(gc < gr, gc, gr)))
+        m.d.sync += available.eq(Mux(gl < gc, Mux(gl < gr, gl, gr), Mux(gc < gr, gc, gr)))
 
         # --- result banks: two groups of D / V / M ----------------------------------------
         pixel = data.StructLayout({"disparity": d_shape, "match": 1, "multi": 1})
@@ -392,47 +412,78 @@ class Matcher(wiring.Component):
         with m.If(go & (top < p) & (x == width - 1) & (group == groups - 1)):
             m.d.sync += running.eq(0)
 
-        # --- stage B: the AND3 gates and the D / V / M registers of the column -------------
-        centre = read_c.data
+        # Stage C: stage B's view and the reads registered once more (a block RAM's
+        # clock-to-output time leaves no room for the gates in the same cycle).
+        c_valid = Signal()
+        c_first = Signal.like(b_first)
+        c_last = Signal.like(b_last)
+        c_last_column = Signal.like(b_last_column)
+        c_x = Signal.like(b_x)
+        c_bank = Signal.like(b_bank)
+        c_d = [Signal.like(bd, name=f"c_d_{k}") for k, bd in enumerate(b_d)]
+        right_data = [Signal.like(r.data, name=f"right_data_{k}") for k, r in enumerate(reads_r)]
+        left_data = [Signal.like(r.data, name=f"left_data_{k}") for k, r in enumerate(reads_l)]
+        centre_data = Signal.like(read_c.data)
+        m.d.sync += c_valid.eq(b_valid)
+        with m.If(b_valid):
+            m.d.sync += [
+                c_first.eq(b_first), c_last.eq(b_last), c_last_column.eq(b_last_column),
+                c_x.eq(b_x), c_bank.eq(b_bank), *[cd.eq(bd) for cd, bd in zip(c_d, b_d)],
+                *[rd.eq(r.data) for rd, r in zip(right_data, reads_r)],
+                *[ld.eq(r.data) for ld, r in zip(left_data, reads_l)],
+                centre_data.eq(read_c.data),
+            ]
+
+        # --- stage C: the AND3 gates and the D / V / M registers of the column -------------
+        centre = centre_data
         state = [Signal(pixel, name=f"column_{lane}") for lane in range(lanes)]
         result = [Signal(pixel, name=f"result_{lane}") for lane in range(lanes)]
         for lane in range(lanes):
             hits = []
             for k in range(p):
-                r = reads_r[k].data[lane].as_value()
-                l_ = reads_l[k].data[lane].as_value()
+                r = right_data[k][lane].as_value()
+                l_ = left_data[k][lane].as_value()
                 gate = (r & centre[lane].as_value() & l_).any()  # OR over polarity
-                hits.append(gate & (b_d[k] >= 0))
+                hits.append(gate & (c_d[k] >= 0))
             old = Signal(pixel, name=f"old_{lane}")
-            m.d.comb += old.eq(Mux(b_first, 0, state[lane]))
+            m.d.comb += old.eq(Mux(c_first, 0, state[lane]))
             # Descending d: the first hit of the block is its largest d (§4.3: keep nearest).
-            first_hit = b_d[p - 1]
+            first_hit = c_d[p - 1]
             for k in reversed(range(p)):
-                first_hit = Mux(hits[k], b_d[k], first_hit)
+                first_hit = Mux(hits[k], c_d[k], first_hit)
             count = sum(hits) + old.match
             m.d.comb += [
                 result[lane].match.eq(old.match | Cat(*hits).any()),
                 result[lane].disparity.eq(Mux(old.match, old.disparity, first_hit)),
                 result[lane].multi.eq(old.multi | (count > 1)),
             ]
-            with m.If(b_valid):
+            with m.If(c_valid):
                 m.d.sync += state[lane].eq(result[lane])
         m.d.comb += [
-            bank_write.addr.eq(b_bank * width + b_x),
-            bank_write.en.eq(b_valid & b_last),
+            bank_write.addr.eq(c_bank * width + c_x),
+            bank_write.en.eq(c_valid & c_last),
             bank_write.data.eq(Cat(*[r.as_value() for r in result])),
         ]
         set_full = Signal(2)
-        with m.If(b_valid & b_last & b_last_column):
-            m.d.comb += set_full.eq(1 << b_bank)
+        with m.If(c_valid & c_last & c_last_column):
+            m.d.comb += set_full.eq(1 << c_bank)
 
         # --- output: the banks in raster order ----------------------------------------------
+        # Three stages that advance together: the bank read (`read_valid`, with the lane and
+        # `first` of the pixel being read), the word register (a block RAM's output feeds no
+        # logic) and the output register, which takes the word's lane, so that `o` leaves
+        # from flip-flops.
         out_group = Signal(range(groups + 1))
         out_lane = Signal(range(lanes))
         out_x = Signal(range(width))
         out_bank = out_group[0]
-        lane_shown = Signal(range(lanes))
-        first_shown = Signal()
+        read_valid = Signal()
+        read_lane = Signal(range(lanes))
+        read_first = Signal()
+        word = Signal.like(bank_read.data)
+        word_valid = Signal()
+        word_lane = Signal(range(lanes))
+        word_first = Signal()
         advance = Signal()
         clear_full = Signal(2)
         has_next = Signal()
@@ -442,11 +493,24 @@ class Matcher(wiring.Component):
             bank_read.addr.eq(out_bank * width + out_x),
             bank_read.en.eq(advance),
         ]
+        shown = Signal(pixel)
+        m.d.comb += shown.eq(word.as_value().word_select(word_lane, pixel.size))
         with m.If(advance):
-            m.d.sync += self.o.valid.eq(has_next)
+            m.d.sync += [
+                read_valid.eq(has_next),
+                word.eq(bank_read.data),
+                word_valid.eq(read_valid),
+                word_lane.eq(read_lane),
+                word_first.eq(read_first),
+                self.o.valid.eq(word_valid),
+                self.o.payload.disparity.eq(shown.disparity),
+                self.o.payload.match.eq(shown.match),
+                self.o.payload.multi.eq(shown.multi),
+                self.o.payload.first.eq(word_first),
+            ]
             with m.If(has_next):
-                m.d.sync += [lane_shown.eq(out_lane),
-                             first_shown.eq((out_group == 0) & (out_lane == 0) & (out_x == 0))]
+                m.d.sync += [read_lane.eq(out_lane),
+                             read_first.eq((out_group == 0) & (out_lane == 0) & (out_x == 0))]
                 with m.If(out_x == width - 1):
                     m.d.sync += out_x.eq(0)
                     with m.If(out_lane == lanes - 1):
@@ -457,15 +521,7 @@ class Matcher(wiring.Component):
                 with m.Else():
                     m.d.sync += out_x.eq(out_x + 1)
         m.d.sync += full.eq((full | set_full) & ~clear_full)
-        shown = Signal(pixel)
-        m.d.comb += shown.eq(bank_read.data.as_value().word_select(lane_shown, pixel.size))
-        m.d.comb += [
-            self.o.payload.disparity.eq(shown.disparity),
-            self.o.payload.match.eq(shown.match),
-            self.o.payload.multi.eq(shown.multi),
-            self.o.payload.first.eq(first_shown),
-        ]
         # The frame is done when its last pixel has been taken from `o`.
-        with m.If(~idle & (out_group == groups) & (~self.o.valid | self.o.ready)):
+        with m.If(~idle & (out_group == groups) & ~read_valid & ~word_valid & advance):
             m.d.sync += [idle.eq(1), out_group.eq(0)]
         return m

@@ -28,10 +28,11 @@ def histogram_layout(config):
 
 def max_cycles_to_done(config):
     """:attr:`PostFilter.max_cycles_to_done` of ``config``."""
-    # A peak d* in min_disparity … min_disparity + w: entering the scan, a scan of
-    # Dmax − d* + w + 2 cycles, a locate of d* + w − min_disparity + 1, the table lookup, the
-    # `done` register. Finding nothing takes w + 1 cycles less.
-    return config.max_disparity - config.min_disparity + 2 * config.histogram_window + 6
+    # A peak d* in min_disparity … min_disparity + w: the two counting stages, entering the
+    # scan, a scan of Dmax − d* + w + 4 cycles (two of them the pipeline's), a locate of
+    # d* + w − min_disparity + 2 (one of them the read's), the table lookup, the `done`
+    # register. Finding nothing takes w + 2 cycles less.
+    return config.max_disparity - config.min_disparity + 2 * config.histogram_window + 11
 
 
 class PostFilter(wiring.Component):
@@ -44,9 +45,10 @@ class PostFilter(wiring.Component):
 
     1. *scan*, one disparity per cycle from ``Dmax`` down: a running sum gives ``Hw[d]``, and a
        window of three keys ``(Hw, H)`` tests the peak rule at ``d + 1``; the first ``d*`` that
-       passes is the nearest peak (at most ``Dmax − min_disparity + w + 2`` cycles);
+       passes is the nearest peak (at most ``Dmax − min_disparity + w + 4`` cycles: the reads,
+       the sum and the rule are three pipeline stages);
     2. *locate*, the bin of the largest ``H`` in ``d* − w … d* + w``, nearest on ties
-       (``2w + 1`` cycles or fewer);
+       (``2w + 2`` cycles or fewer);
     3. the distance-table lookup; ``result`` is updated and ``done`` is high for one cycle;
     4. *read out*, ``H[0 … Dmax]`` leave on ``histogram`` and are cleared, one per cycle.
 
@@ -107,9 +109,7 @@ class PostFilter(wiring.Component):
         x0, y0, x1, y1 = c.roi_box
 
         m.submodules.bins = bins = memory.Memory(shape=count_shape, depth=dmax + 1, init=[])
-        add_port = bins.read_port(domain="comb")
-        sub_port = bins.read_port(domain="comb")
-        key_port = bins.read_port(domain="comb")
+        add_port = bins.read_port(domain="comb")   # counting
         write = bins.write_port()
         m.submodules.limits = limits = memory.Memory(
             shape=range(2 * width + 1), depth=dmax + 1,
@@ -144,70 +144,125 @@ class PostFilter(wiring.Component):
         counted = Signal()
         m.d.comb += counted.eq(self.i.valid & self.i.payload.match & (offset <= limit_port.data) &
                                Cat(1, *inside).all())
+        # Two stages, so that no memory read feeds an adder that feeds a memory write: (a) the
+        # pixel registered; (b) its bin's count read, and written back plus one at the end of
+        # the cycle. The count of (b) is forwarded when (a) holds the same bin (the memory
+        # has not been written yet when (a) reads it).
+        a_d = Signal.like(d_in)
+        a_counted = Signal()
+        a_last = Signal()
+        b_d = Signal.like(d_in)
+        b_counted = Signal()
+        b_last = Signal()
+        b_count = Signal(count_shape)
+        m.d.sync += [a_d.eq(d_in), a_counted.eq(counted), a_last.eq(last),
+                     b_d.eq(a_d), b_counted.eq(a_counted), b_last.eq(a_last),
+                     b_count.eq(Mux(b_counted & (b_d == a_d), b_count + 1, add_port.data))]
+        m.d.comb += [add_port.addr.eq(a_d), self.busy.eq(a_last | b_last)]
 
         # --- after the frame ----------------------------------------------------------------
-        j = Signal(range(-w - 2, dmax + 1))      # the scan adds H[j]; Hw is then that of j + w
+        # The scan is a pipeline of three stages: (0) the addresses j, d = j + w and
+        # far = j + 2w + 1, counting down, into synchronous read ports; (1) the running sum
+        # Hw[d] = Hw[d + 1] + H[j] − H[far] and the key (Hw[d], H[d]); (2) the peak rule on
+        # the last three keys, for the candidate d + 1 of the key before. What stage 2 tests
+        # besides the newest key is prepared in registers a stage earlier (the timing path).
+        scan_add, scan_sub, scan_key = (bins.read_port() for _ in range(3))
+        # (The scan stops when the candidate reaches min_disparity >= 0: d1 >= -2, d0 >= -3.)
+        j = Signal(range(-w - 3, dmax + 1))      # stage 0: the bin added
+        d0 = Signal(range(-3, dmax + w + 1))     # j + w
+        far = Signal(range(-3, dmax + 2 * w + 2))  # j + 2w + 1
+        add_ok = Signal()                        # stage 1: which of the reads are in 0 … Dmax
+        sub_ok = Signal()
+        key_ok = Signal()
+        d1 = Signal(range(-2, dmax + w + 2))     # stage 1's d
+        candidate = Signal(range(0, dmax + w + 4))  # stage 2: d + 1 of keys[0]
+        candidate_ok = Signal()                  # min_disparity <= candidate <= Dmax
+        scan_over = Signal()                     # candidate <= min_disparity
+        probe_start = Signal(range(dmax + 1))    # min(candidate + w, Dmax)
+        probe_end = Signal(range(dmax + 1))      # max(candidate − w, min_disparity)
+        strong = Signal()                        # keys[1].hw > threshold
+        rising = Signal()                        # keys[1] > key(d + 2)
         running_sum = Signal(count_shape)
         key = data.StructLayout({"h": count_shape, "hw": count_shape})  # compared as {Hw, H}
-        keys = [Signal(key, name=f"key_{k}") for k in range(2)]        # key(d+1), key(d+2)
+        keys = [Signal(key, name=f"key_{k}") for k in range(2)]        # key(d), key(d + 1)
         peak = Signal(range(dmax + 1))
         peak_count = Signal(count_shape)
         found = Signal()
         best = Signal(range(dmax + 1))
         best_count = Signal(count_shape)
-        probe = Signal(range(-w - 1, dmax + 1))  # locate: the bin being looked at
+        probe = Signal(range(-w - 2, dmax + 1))  # locate: the bin being read,
+        looked_at = Signal(range(-w - 1, dmax + 1))  # the bin read in the cycle before
+        looking = Signal()                       # (`looked_at` is one)
+        high = Signal(range(dmax + 1))           # from this one
+        low = Signal(range(dmax + 1))            # down to this one
         readout = Signal(range(dmax + 2))
 
-        m.d.sync += [self.done.eq(0), self.histogram.valid.eq(0)]
+        bin_out = Signal()                       # read-out: scan_add is reading a bin
+        bin_out_first = Signal()
+        m.d.sync += [self.done.eq(0), bin_out.eq(0), self.histogram.valid.eq(bin_out),
+                     self.histogram.payload.first.eq(bin_out_first)]
+        with m.If(bin_out):
+            m.d.sync += self.histogram.payload.count.eq(scan_add.data)
         with m.FSM():
             with m.State("COUNT"):
-                m.d.comb += [add_port.addr.eq(d_in), write.addr.eq(d_in),
-                             write.data.eq(add_port.data + 1), write.en.eq(counted)]
-                with m.If(last):
-                    m.d.sync += [j.eq(dmax), running_sum.eq(0), found.eq(0),
-                                 keys[0].eq(0), keys[1].eq(0)]
+                m.d.comb += [write.addr.eq(b_d), write.data.eq(b_count + 1),
+                             write.en.eq(b_counted)]
+                with m.If(b_last):
+                    # Stages 1 and 2 start empty: keys of 0 at d above Dmax + w.
+                    m.d.sync += [j.eq(dmax), d0.eq(dmax + w), far.eq(dmax + 2 * w + 1),
+                                 add_ok.eq(0), sub_ok.eq(0), key_ok.eq(0),
+                                 d1.eq(dmax + w + 1), candidate.eq(dmax + w + 3),
+                                 candidate_ok.eq(0), scan_over.eq(0), strong.eq(0),
+                                 rising.eq(0),
+                                 running_sum.eq(0), found.eq(0),
+                                 *[k.eq(0) for k in keys]]
                     m.next = "SCAN"
 
             with m.State("SCAN"):
-                m.d.comb += self.busy.eq(1)
-                d = j + w
-                far = j + 2 * w + 1
-                add = Mux((j >= 0) & (j <= dmax), add_port.data, 0)
-                sub = Mux(far <= dmax, sub_port.data, 0)
-                m.d.comb += [add_port.addr.eq(j), sub_port.addr.eq(far), key_port.addr.eq(d)]
+                m.d.comb += [self.busy.eq(1), scan_add.addr.eq(j), scan_sub.addr.eq(far),
+                             scan_key.addr.eq(d0)]
+                next_candidate = d1 + 1
+                m.d.sync += [j.eq(j - 1), d0.eq(d0 - 1), far.eq(far - 1), d1.eq(d0),
+                             candidate.eq(next_candidate),
+                             candidate_ok.eq((next_candidate >= dmin) & (next_candidate <= dmax)),
+                             scan_over.eq(next_candidate <= dmin),
+                             probe_start.eq(Mux(next_candidate + w > dmax, dmax,
+                                                next_candidate + w)),
+                             probe_end.eq(Mux(next_candidate - w < dmin, dmin,
+                                              next_candidate - w)),
+                             strong.eq(keys[0].hw > c.histogram_threshold),
+                             rising.eq(keys[0].as_value() > keys[1].as_value()),
+                             add_ok.eq((j >= 0) & (j <= dmax)), sub_ok.eq(far <= dmax),
+                             key_ok.eq((d0 >= 0) & (d0 <= dmax))]
                 hw = Signal(count_shape)
-                m.d.comb += hw.eq(running_sum + add - sub)
-                here = Signal(key)           # key(d): (0, 0) outside 0 … Dmax
-                with m.If((d >= 0) & (d <= dmax)):
-                    m.d.comb += [here.hw.eq(hw), here.h.eq(key_port.data)]
+                m.d.comb += hw.eq(running_sum + Mux(add_ok, scan_add.data, 0) -
+                                  Mux(sub_ok, scan_sub.data, 0))
+                here = Signal(key)           # key(d1): (0, 0) outside 0 … Dmax
+                with m.If(key_ok):
+                    m.d.comb += [here.hw.eq(hw), here.h.eq(scan_key.data)]
                 m.d.sync += [running_sum.eq(hw), keys[0].eq(here), keys[1].eq(keys[0])]
-                # The peak rule at d + 1 = the candidate: key(d+1) > key(d+2), >= key(d).
-                candidate = d + 1
-                passes = ((keys[0].hw > c.histogram_threshold) &
-                          (keys[0].as_value() > keys[1].as_value()) &
-                          (keys[0].as_value() >= here.as_value()) &
-                          (candidate >= dmin) & (candidate <= dmax))
+                # The peak rule at the candidate d + 1: key(d+1) > key(d+2), >= key(d).
+                passes = (strong & rising & (keys[1].as_value() >= keys[0].as_value()) &
+                          candidate_ok)
                 with m.If(passes):
-                    m.d.sync += [found.eq(1), peak.eq(candidate), peak_count.eq(keys[0].hw),
-                                 probe.eq(Mux(candidate + w > dmax, dmax, candidate + w)),
-                                 best_count.eq(0)]
+                    m.d.sync += [found.eq(1), peak.eq(candidate), peak_count.eq(keys[1].hw),
+                                 probe.eq(probe_start), high.eq(probe_start),
+                                 low.eq(probe_end), best_count.eq(0), looking.eq(0)]
                     m.next = "LOCATE"
-                with m.Elif(candidate <= dmin):
+                with m.Elif(scan_over):
                     m.next = "RESULT"
-                with m.Else():
-                    m.d.sync += j.eq(j - 1)
 
             with m.State("LOCATE"):
-                m.d.comb += [self.busy.eq(1), key_port.addr.eq(probe)]
-                high = Mux(peak + w > dmax, dmax, peak + w)
-                low = Mux(peak - w < dmin, dmin, peak - w)
-                # Strictly greater replaces: on ties the first seen, the nearest, stays.
-                with m.If((probe == high) | (key_port.data > best_count)):
-                    m.d.sync += [best.eq(probe), best_count.eq(key_port.data)]
-                with m.If(probe <= low):
-                    m.next = "RESULT"
-                with m.Else():
-                    m.d.sync += probe.eq(probe - 1)
+                # `probe` is read (scan_key, synchronous); the bin read in the cycle before,
+                # `looked_at`, is compared.
+                m.d.comb += [self.busy.eq(1), scan_key.addr.eq(probe)]
+                m.d.sync += [probe.eq(probe - 1), looked_at.eq(probe), looking.eq(1)]
+                with m.If(looking):
+                    # Strictly greater replaces: on ties the first seen, the nearest, stays.
+                    with m.If((looked_at == high) | (scan_key.data > best_count)):
+                        m.d.sync += [best.eq(looked_at), best_count.eq(scan_key.data)]
+                    with m.If(looked_at <= low):
+                        m.next = "RESULT"
 
             with m.State("RESULT"):
                 m.d.comb += [self.busy.eq(1), distance_port.addr.eq(best)]
@@ -222,14 +277,12 @@ class PostFilter(wiring.Component):
                 m.next = "READOUT"
 
             with m.State("READOUT"):
-                m.d.comb += [self.busy.eq(1), add_port.addr.eq(readout),
+                # Each bin is read (scan_add, synchronous) and cleared in the same cycle; its
+                # count leaves on `histogram` two cycles later.
+                m.d.comb += [self.busy.eq(1), scan_add.addr.eq(readout),
                              write.addr.eq(readout), write.data.eq(0), write.en.eq(1)]
-                m.d.sync += [
-                    self.histogram.valid.eq(1),
-                    self.histogram.payload.count.eq(add_port.data),
-                    self.histogram.payload.first.eq(readout == 0),
-                    readout.eq(readout + 1),
-                ]
+                m.d.sync += [bin_out.eq(1), bin_out_first.eq(readout == 0),
+                             readout.eq(readout + 1)]
                 with m.If(readout == dmax):
                     m.next = "COUNT"
         return m

@@ -58,9 +58,10 @@ class SegmentFilter(wiring.Component):
     o : Out(raster stream of :data:`~trinocular.hdl.raster.EDGE_LAYOUT`)
         One element per input element; ``inside`` marks the pixels of a frame.
 
-    The latency is :attr:`latency` = ``2 · width + 2`` elements (two rows and two pixels: the
-    window's centre trails its lower right corner), and the output follows its input element by
-    one clock cycle; the throughput is one pixel per clock cycle.
+    The latency is :attr:`latency` = ``2 · width + 3`` elements (two rows and three pixels: the
+    window's centre trails its lower right corner, whose column is registered as it arrives),
+    and the output follows its input element by one clock cycle; the throughput is one pixel
+    per clock cycle.
 
     Raises
     ------
@@ -85,7 +86,13 @@ class SegmentFilter(wiring.Component):
     @property
     def latency(self):
         """Elements between an edge pixel's input and its filtered output."""
-        return 2 * self._width + 2
+        return 2 * self._width + 3
+
+    @property
+    def pipeline_cycles(self):
+        """Clock cycles from an element's input to the output it steps out (the output
+        register)."""
+        return 1
 
     def elaborate(self, platform):
         m = Module()
@@ -95,16 +102,17 @@ class SegmentFilter(wiring.Component):
 
         m.submodules.lines = lines = LineBuffer(EDGE_LAYOUT, width, lines=4)
         m.d.comb += [lines.en.eq(step), lines.i.eq(self.i.payload.data)]
-        newest = Signal(column_layout)  # column x+2 of the centre
-        m.d.comb += [newest[3 - k].eq(lines.o[k]) for k in range(4)]  # o[k]: k+1 rows up
-        m.d.comb += newest[4].eq(self.i.payload.data)
-        columns = [newest]
-        for _ in range(4):
+        arriving = Signal(column_layout)
+        m.d.comb += [arriving[3 - k].eq(lines.o[k]) for k in range(4)]  # o[k]: k+1 rows up
+        m.d.comb += arriving[4].eq(self.i.payload.data)
+        # The window is five registered columns (no block RAM output feeds the tree).
+        columns = [arriving]
+        for _ in range(5):
             older = Signal(column_layout)
             with m.If(step):
                 m.d.sync += older.eq(columns[-1])
             columns.append(older)
-        columns = dict(zip((2, 1, 0, -1, -2), columns))  # by column offset from the centre
+        columns = dict(zip((2, 1, 0, -1, -2), columns[1:]))  # by offset from the centre
 
         m.submodules.tracker = tracker = RasterTracker(width, height, self.latency)
         m.d.comb += [tracker.step.eq(step), tracker.first.eq(self.i.payload.first)]

@@ -65,6 +65,12 @@ class Thinning(wiring.Component):
         """Elements between a gradient's input and its edge bits' output."""
         return 1
 
+    @property
+    def pipeline_cycles(self):
+        """Clock cycles from an element's input to the output it steps out (the output
+        register)."""
+        return 1
+
     def elaborate(self, platform):
         m = Module()
         step = self.i.valid

@@ -79,8 +79,8 @@ def test_latency_properties_give_the_output_cycle():
     assert cycles == [n + dut.latency + dut.pipeline_cycles for n in range(pixels)]
 
 
-def test_latency_is_three_rows_and_four_pixels():
-    assert FeatureExtractor(SMALL).latency == 3 * 32 + 4
+def test_latency_is_three_rows_and_six_pixels():
+    assert FeatureExtractor(SMALL).latency == 3 * 32 + 6
 
 
 def test_config_is_checked():

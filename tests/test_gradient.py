@@ -81,7 +81,7 @@ def test_latency_property_gives_the_output_cycle():
     cycles = []
 
     async def testbench(ctx):
-        for cycle, element in enumerate(elements + [0]):
+        for cycle, element in enumerate(elements + [0] * dut.pipeline_cycles):
             ctx.set(dut.i.valid, cycle < len(elements))
             ctx.set(dut.i.payload.as_value(), element)
             if ctx.get(dut.o.valid) and ctx.get(dut.o.payload.inside):
@@ -89,11 +89,12 @@ def test_latency_property_gives_the_output_cycle():
             await ctx.tick()
 
     simulate(dut, testbench)
-    assert cycles == [n + dut.latency + 1 for n in range(SMALL.width * SMALL.height)]
+    assert cycles == [n + dut.latency + dut.pipeline_cycles
+                      for n in range(SMALL.width * SMALL.height)]
 
 
-def test_latency_is_one_row_and_one_pixel():
-    assert Gradient(32, 24, TABLE).latency == 33
+def test_latency_is_one_row_and_two_pixels():
+    assert Gradient(32, 24, TABLE).latency == 34
 
 
 def test_width_is_checked():

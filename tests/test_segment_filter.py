@@ -66,8 +66,8 @@ def test_random_gaps_and_back_to_back_frames():
     check(pairs, gaps=gap_pattern(2 * SMALL.width * SMALL.height, 0.3, seed=9))
 
 
-def test_latency_is_two_rows_and_two_pixels():
-    assert SegmentFilter(32, 24, 4).latency == 66
+def test_latency_is_two_rows_and_three_pixels():
+    assert SegmentFilter(32, 24, 4).latency == 67
 
 
 def test_min_pixels_is_checked():
