@@ -10,7 +10,7 @@ frame) and :func:`run_feature_extractors` (the three cameras through
 from pathlib import Path
 
 import numpy as np
-from amaranth.hdl import Elaboratable, Module, Shape, signed
+from amaranth.hdl import Elaboratable, Module, Shape, Value, signed
 from amaranth.lib import data
 from amaranth.sim import Simulator
 
@@ -86,7 +86,7 @@ async def stream_put(ctx, stream, elements, gaps=None):
             ctx.set(stream.valid, 0)
             await ctx.tick().repeat(int(gaps[k]))
         ctx.set(stream.valid, 1)
-        ctx.set(stream.payload.as_value(), element)
+        ctx.set(Value.cast(stream.payload), element)
         await ctx.tick()
     ctx.set(stream.valid, 0)
 
@@ -119,7 +119,7 @@ async def collect(ctx, stream, count, out):
 
     Only elements with ``valid`` are taken.
     """
-    async for _, _, valid, raw in ctx.tick().sample(stream.valid, stream.payload.as_value()):
+    async for _, _, valid, raw in ctx.tick().sample(stream.valid, Value.cast(stream.payload)):
         if valid:
             out.append(raw)
             if len(out) == count:
@@ -138,7 +138,7 @@ async def collect_ready(ctx, stream, count, out, stalls=None):
             ctx.set(stream.ready, 0)
             await ctx.tick().repeat(int(stalls[k]))
         ctx.set(stream.ready, 1)
-        raw, = await ctx.tick().sample(stream.payload.as_value()).until(stream.valid)
+        raw, = await ctx.tick().sample(Value.cast(stream.payload)).until(stream.valid)
         out.append(raw)
         k += 1
     ctx.set(stream.ready, 0)

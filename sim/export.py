@@ -3,6 +3,7 @@
 from amaranth.back import verilog
 from amaranth.hdl import Const
 
+from ..hdl.board import BoardTop
 from ..hdl.core import StereoCore
 from ..hdl.feature_extractor import FeatureExtractor
 from ..hdl.gradient import Gradient
@@ -25,6 +26,8 @@ UNITS = {
     "segment_filter": lambda c: SegmentFilter(c.width, c.height, c.segment_min_pixels),
     "matcher": Matcher,
     "post_filter": PostFilter,
+    # The board top with its camera ports (`trinocular build` adds the pins, or the test source).
+    "board": BoardTop,
 }
 
 

@@ -5,12 +5,14 @@ import json
 import pytest
 
 from trinocular.hdl.config import StereoConfig
+from trinocular.hdl.matcher import Matcher
 from trinocular.sim.synth import cycles_per_frame
 
 from test_cli import assert_one_line_error, trinocular
 
 SMALL_FLAGS = ["--width", "32", "--height", "24", "--max-disparity", "8"]
-FIELDS = ("device", "target_mhz", "fmax_mhz", "meets_timing", "lut4", "flip_flops",
+FIELDS = ("unit", "device", "target_mhz", "fmax_mhz", "meets_timing", "lut_mapper", "lut4",
+          "flip_flops",
           "block_rams", "multipliers", "carry_cells", "lut_rams", "utilisation",
           "cycles_per_frame", "frames_per_second", "paper_frames_per_second", "config")
 
@@ -29,6 +31,7 @@ def test_report_has_every_field(report):
     for field in FIELDS:
         assert field in result, field
     assert result["device"] == "ecp5-25k" and result["target_mhz"] == 100
+    assert result["unit"] == "core" and result["lut_mapper"] in ("abc9", "abc")
     assert 10 < result["fmax_mhz"] < 500
     assert result["meets_timing"] == (result["fmax_mhz"] >= 100)
     assert result["lut4"] > 500 and result["flip_flops"] > 200
@@ -51,7 +54,7 @@ def test_printed_report_and_kept_logs(report):
     assert f"Fmax {result['fmax_mhz']:.1f} MHz" in proc.stdout
     assert "frames/s at Fmax (the paper needed 10)" in proc.stdout
     assert "yosys synth_ecp5" in proc.stderr and "nextpnr-ecp5" in proc.stderr
-    for name in ("core.v", "core.json", "yosys.log", "nextpnr.log", "report.json"):
+    for name in ("core.il", "core.v", "core.json", "yosys.log", "nextpnr.log", "report.json"):
         assert (out / "work" / name).exists(), name
 
 
@@ -60,3 +63,54 @@ def test_bad_arguments_are_one_line_errors(tmp_path):
     assert_one_line_error(trinocular("synth", "--json", tmp_path / "no" / "r.json"),
                           "no such directory")
     assert_one_line_error(trinocular("synth", "--device", "ice40"), "invalid choice")
+
+
+# Yosys's CMOS transistor costs (kernel/cost.h, cmos_gate_cost; 16 for a D flip-flop in
+# `stat -tech cmos`): the report's gate list must add up to its own estimate.
+CMOS_TRANSISTORS = {"NOT": 2, "NAND": 4, "NOR": 4, "AND": 6, "OR": 6, "ANDNOT": 6, "ORNOT": 6,
+                    "XOR": 12, "XNOR": 12, "AOI3": 6, "OAI3": 6, "AOI4": 8, "OAI4": 8,
+                    "MUX": 12, "NMUX": 10, "DFF_P": 16}
+
+
+@pytest.fixture(scope="module")
+def asic(tmp_path_factory):
+    out = tmp_path_factory.mktemp("asic")
+    reports = {}
+    for unit in ("matcher", "core"):
+        proc = trinocular("synth", "--asic", "--unit", unit, *SMALL_FLAGS, "--json",
+                          out / f"{unit}.json")
+        assert proc.returncode == 0, proc.stderr[-3000:]
+        reports[unit] = (json.loads((out / f"{unit}.json").read_text()), proc)
+    return reports
+
+
+def test_asic_gate_count_is_yosys_estimate_in_nand2(asic):
+    for unit, (result, proc) in asic.items():
+        assert result["unit"] == unit
+        gates = result["gates"]
+        assert set(gates) <= set(CMOS_TRANSISTORS), gates
+        assert sum(CMOS_TRANSISTORS[g] * n for g, n in gates.items()) == result["transistors"]
+        assert result["nand2_equivalents"] == round(result["transistors"] / 4)
+        assert result["flip_flops"] == gates["DFF_P"] > 0
+        assert f"{result['nand2_equivalents']} NAND2 equivalents" in proc.stdout
+    # The whole core is more than its matcher.
+    assert asic["core"][0]["nand2_equivalents"] > asic["matcher"][0]["nand2_equivalents"]
+
+
+def test_asic_memories_are_listed_apart(asic):
+    config = StereoConfig(width=32, height=24, max_disparity=8)
+    core, _ = asic["core"]
+    proms = [m for m in core["memories"] if m["kind"] == "ROM" and m["depth"] == 16384]
+    assert len(proms) == 3 and all(m["width"] == 7 for m in proms)     # the three PROMs
+    assert core["rom_bits"] + core["ram_bits"] == core["memory_bits"] == sum(
+        m["bits"] for m in core["memories"])
+    matcher, _ = asic["matcher"]
+    assert {m["kind"] for m in matcher["memories"]} == {"RAM"}
+    assert matcher["memory_bits"] == Matcher(config).memory_bits     # stores and banks
+    assert matcher["and3_gates"] == 2 * config.lanes * config.parallel_disparities == 16
+    assert matcher["paper_and_gates"] == 16
+
+
+def test_asic_flags_are_checked():
+    assert_one_line_error(trinocular("synth", "--asic", "--device", "ecp5-85k"),
+                          "--device and --freq are for the FPGA flow")

@@ -1,0 +1,156 @@
+"""Each frame's result as a line of text, for the board top's UART."""
+
+from amaranth.hdl import Module, Mux, Signal
+from amaranth.lib import data, memory, stream, wiring
+from amaranth.lib.wiring import In, Out
+
+from .config import require_config
+from .matcher import FRAME_BITS
+from .post_filter import result_layout
+from .tables import DISTANCE_BITS
+
+__all__ = ["ResultLine", "field_digits", "line_program"]
+
+#: The numbers a line can show, in the order of their field index.
+FIELDS = ("frame", "nearest_disparity", "distance_cm", "peak_count")
+
+
+def field_digits(config):
+    """Decimal digits of each field, enough for its largest value (leading zeros kept)."""
+    return {
+        "frame": len(str((1 << FRAME_BITS) - 1)),
+        "nearest_disparity": len(str(config.max_disparity)),
+        "distance_cm": len(str((1 << DISTANCE_BITS) - 1)),
+        "peak_count": len(str(config.width * config.height)),
+    }
+
+
+def line_program(config, found):
+    """The line as tokens: characters, and ``(field, digits)`` for a number.
+
+    With a vehicle: ``frame 001: d 042, 01234 cm, 00567 peaks``; without:
+    ``frame 001: no vehicle``; each ends in CR LF.
+    """
+    digits = field_digits(config)
+
+    def number(field):
+        return [(field, digits[field])]
+
+    tokens = list("frame ") + number("frame") + list(": ")
+    if found:
+        tokens += (list("d ") + number("nearest_disparity") + list(", ") +
+                   number("distance_cm") + list(" cm, ") + number("peak_count") +
+                   list(" peaks"))
+    else:
+        tokens += list("no vehicle")
+    return tokens + list("\r\n")
+
+
+class ResultLine(wiring.Component):
+    """Formats the post filter's result as a line of text (:func:`line_program`).
+
+    At ``done`` the result and the frame number are latched and the line leaves on ``o``, one
+    character per transfer; numbers are converted to decimal digit by digit (by repeated
+    subtraction of powers of ten: at most ten cycles a digit). A ``done`` that comes while a
+    line is still leaving is not reported (the lines carry the frame number, so a reader sees
+    which frames were left out).
+
+    Parameters
+    ----------
+    config : StereoConfig
+
+    Members
+    -------
+    result : In(:func:`~.post_filter.result_layout`)
+    done : In(1)
+        ``result`` has just been updated.
+    frame : In(8)
+        The number of the frame the result is of.
+    o : Out(stream of 8-bit characters)
+    busy : Out(1)
+        A line is leaving.
+    """
+
+    def __init__(self, config):
+        self._config = require_config(config)
+        super().__init__({
+            "result": In(result_layout(config)),
+            "done": In(1),
+            "frame": In(FRAME_BITS),
+            "o": Out(stream.Signature(8)),
+            "busy": Out(1),
+        })
+
+    def elaborate(self, platform):
+        m = Module()
+        c = self._config
+        widest = max(field_digits(c).values())
+        op = data.StructLayout({"char": 8, "field": range(len(FIELDS)),
+                                "digits": range(widest + 1), "is_number": 1, "end": 1})
+
+        def encode(token):
+            if isinstance(token, tuple):
+                field, digits = token
+                return {"field": FIELDS.index(field), "digits": digits, "is_number": 1}
+            return {"char": ord(token)}
+
+        programs = {found: line_program(c, found) for found in (True, False)}
+        start = {True: 0, False: len(programs[True]) + 1}
+        words = []
+        for found in (True, False):
+            words += [encode(t) for t in programs[found]] + [{"end": 1}]
+        m.submodules.program = program = memory.Memory(shape=op, depth=len(words), init=words)
+        fetch = program.read_port(domain="comb")
+
+        values = [Signal(range(max(c.width * c.height, (1 << DISTANCE_BITS) - 1) + 1),
+                         name=f"value_{f}") for f in FIELDS]
+        pc = Signal(range(len(words)))
+        m.d.comb += fetch.addr.eq(pc)
+        value = Signal.like(values[0])       # the number being converted
+        place = Signal(range(widest))        # the digit's power of ten
+        digit = Signal(range(10))
+        powers = [10 ** k for k in range(widest)]
+        power = Signal(range(powers[-1] + 1))
+        m.d.comb += power.eq(0)
+        for k, p in enumerate(powers):
+            with m.If(place == k):
+                m.d.comb += power.eq(p)
+
+        with m.FSM():
+            with m.State("IDLE"):
+                with m.If(self.done):
+                    m.d.sync += [
+                        values[0].eq(self.frame),
+                        values[1].eq(self.result.nearest_disparity),
+                        values[2].eq(self.result.distance_cm),
+                        values[3].eq(self.result.peak_count),
+                        pc.eq(Mux(self.result.found, start[True], start[False])),
+                    ]
+                    m.next = "TOKEN"
+            with m.State("TOKEN"):
+                m.d.comb += self.busy.eq(1)
+                with m.If(fetch.data.end):
+                    m.next = "IDLE"
+                with m.Elif(fetch.data.is_number):
+                    m.d.sync += [value.eq(Mux(fetch.data.field == 0, values[0], 0)),
+                                 place.eq(fetch.data.digits - 1), digit.eq(0)]
+                    for k in range(1, len(FIELDS)):
+                        with m.If(fetch.data.field == k):
+                            m.d.sync += value.eq(values[k])
+                    m.next = "DIGIT"
+                with m.Else():
+                    m.d.comb += [self.o.valid.eq(1), self.o.payload.eq(fetch.data.char)]
+                    with m.If(self.o.ready):
+                        m.d.sync += pc.eq(pc + 1)
+            with m.State("DIGIT"):
+                m.d.comb += self.busy.eq(1)
+                with m.If(value >= power):
+                    m.d.sync += [value.eq(value - power), digit.eq(digit + 1)]
+                with m.Else():
+                    m.d.comb += [self.o.valid.eq(1), self.o.payload.eq(ord("0") + digit)]
+                    with m.If(self.o.ready):
+                        m.d.sync += [digit.eq(0), place.eq(place - 1)]
+                        with m.If(place == 0):
+                            m.d.sync += pc.eq(pc + 1)
+                            m.next = "TOKEN"
+        return m

@@ -1,0 +1,90 @@
+"""``trinocular build``: a bitstream of the board top with the yowasp tools."""
+
+import json
+import time
+from pathlib import Path
+
+from ..hdl.board import BoardTop
+from ..hdl.tables import distance_table
+from .board import TEST_DISTANCE_M, result_line, stored_triplet
+from .model import run_model
+from .result import InputError, write_atomically
+from .synth import DEVICES, fpga_tool, synth_ecp5
+from .tools import reporter, run_step
+
+__all__ = ["BOARDS", "SOURCES", "NAME", "build_bitstream", "board_design", "pin_constraints"]
+
+#: ``--board`` choices.
+BOARDS = ("ulx3s",)
+#: ``--source`` choices: the stored synthetic triplet, or the three camera ports.
+SOURCES = ("test", "cameras")
+#: Name of the design and of its files.
+NAME = "trinocular_ulx3s"
+
+
+def board_design(config, *, source="test", distance_m=TEST_DISTANCE_M):
+    """The ULX3S platform and top of a board design; with ``source="test"`` also the stored
+    triplet. Returns ``(platform, top, images)``."""
+    from ..hdl.ulx3s import BAUD, CLOCK_HZ, ULX3SPlatform, ULX3STop
+
+    if source not in SOURCES:
+        raise InputError(f"unknown source {source!r} (choose from {', '.join(SOURCES)})")
+    images = stored_triplet(config, distance_m) if source == "test" else None
+    board = BoardTop(config, test_images=images, baud_divisor=round(CLOCK_HZ / BAUD))
+    return ULX3SPlatform(), ULX3STop(board), images
+
+
+def pin_constraints(config):
+    """The LPF the build writes for the camera-port design (``constraints/ulx3s.lpf``), without
+    its comment lines."""
+    platform, top, _ = board_design(config, source="cameras")
+    plan = platform.build(top, name=NAME, do_build=False)
+    text = plan.files[f"{NAME}.lpf"]
+    return "\n".join(line for line in text.splitlines() if not line.lstrip().startswith("#"))
+
+
+def build_bitstream(config, out_dir, *, board="ulx3s", source="test",
+                    distance_m=TEST_DISTANCE_M, quiet=False):
+    """Build ``out_dir/trinocular_ulx3s.bit`` and return the build report (also written to
+    ``out_dir/build.json``): board, source, the bitstream's path, Fmax against the 25 MHz
+    clock, utilisation, and for the test source the line the board should print (the model's
+    result of the stored triplet)."""
+    if board not in BOARDS:
+        raise InputError(f"unknown board {board!r} (choose from {', '.join(BOARDS)})")
+    say = reporter("build", quiet)
+    tools = {name: fpga_tool(f"yowasp-{name}") for name in ("yosys", "nextpnr-ecp5", "ecppack")}
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    for stale in (out / f"{NAME}.bit", out / "build.json"):
+        stale.unlink(missing_ok=True)
+    say(f"elaborating the {config.width}x{config.height} board top ({source} source)")
+    platform, top, images = board_design(config, source=source, distance_m=distance_m)
+    platform.build(top, name=NAME, do_build=False).extract(out)
+    start = time.monotonic()
+    mapper = synth_ecp5(say, tools["yosys"], out, f"{NAME}.il", NAME, f"{NAME}.json")
+    run_step(say, "nextpnr-ecp5 place and route on the LFE5U-85F",
+          [tools["nextpnr-ecp5"], *DEVICES["ecp5-85k"], "--speed", platform.speed,
+           "--json", f"{NAME}.json", "--lpf", f"{NAME}.lpf", "--textcfg", f"{NAME}.config",
+           "--report", "report.json", "--seed", "1"], out, "nextpnr.log")
+    run_step(say, "ecppack", [tools["ecppack"], "--compress", "--input", f"{NAME}.config",
+                           "--bit", f"{NAME}.bit"], out, "ecppack.log")
+    report = json.loads((out / "report.json").read_text())
+    fmax = min(clock["achieved"] for clock in report["fmax"].values())
+    result = {
+        "board": board,
+        "source": source,
+        "bitstream": str(out / f"{NAME}.bit"),
+        "clock_mhz": platform.default_clk_frequency / 1e6,
+        "fmax_mhz": round(fmax, 2),
+        "lut_mapper": mapper,
+        "utilisation": {k: v for k, v in report.get("utilization", {}).items() if v["used"]},
+        "seconds": round(time.monotonic() - start, 1),
+        "config": config.to_dict(),
+    }
+    if images is not None:
+        model = run_model(config, *images)
+        cm = int(distance_table(config)[model.peak.disparity]) if model.peak.found else 0
+        result["test_distance_m"] = distance_m
+        result["expected_line"] = result_line(config, 1, model.peak, cm).rstrip("\r\n")
+    write_atomically(out / "build.json", json.dumps(result, indent=2) + "\n")
+    return result

@@ -1,0 +1,101 @@
+"""ResultLine: the post filter's result as the board's line of text, against its specification."""
+
+import numpy as np
+import pytest
+
+from trinocular.hdl.config import StereoConfig
+from trinocular.hdl.result_line import ResultLine, field_digits
+from trinocular.sim.board import result_line
+from trinocular.sim.drive import collect_ready, simulate
+from trinocular.sim.model import PeakResult
+
+from conftest import SMALL
+
+
+def random_results(config, count, seed):
+    rng = np.random.default_rng(seed)
+    results = []
+    for k in range(count):
+        found = bool(rng.integers(2)) if k > 1 else bool(k)   # both kinds, then at random
+        extreme = k == 2          # the largest value of every field
+        results.append({
+            "frame": 255 if extreme else int(rng.integers(256)),
+            "found": found or extreme,
+            "nearest_disparity": config.max_disparity if extreme else int(
+                rng.integers(config.max_disparity + 1)),
+            "distance_cm": 65535 if extreme else int(rng.integers(65536)),
+            "peak_count": config.width * config.height if extreme else int(
+                rng.integers(config.width * config.height + 1)),
+        })
+    return results
+
+
+def send(config, results, stalls):
+    """Each result to the unit in turn (after the last line has left); the text received."""
+    dut = ResultLine(config)
+    lines = [result_line(config, r["frame"], PeakResult(r["nearest_disparity"], r["found"],
+                                                        r["peak_count"]), r["distance_cm"])
+             for r in results]
+    received = []
+
+    async def producer(ctx):
+        for r in results:
+            await ctx.tick().until(~dut.busy)
+            ctx.set(dut.frame, r["frame"])
+            for name in ("found", "nearest_disparity", "distance_cm", "peak_count"):
+                ctx.set(getattr(dut.result, name), r[name])
+            ctx.set(dut.done, 1)
+            await ctx.tick()
+            ctx.set(dut.done, 0)
+            await ctx.tick()
+
+    async def consumer(ctx):
+        rng = np.random.default_rng(len(results))
+        gaps = rng.integers(0, 3, sum(map(len, lines))) if stalls else None
+        await collect_ready(ctx, dut.o, sum(map(len, lines)), received, gaps)
+
+    simulate(dut, producer, consumer)
+    return "".join(map(chr, received)), "".join(lines)
+
+
+@pytest.mark.parametrize("config", [SMALL, StereoConfig(), StereoConfig(width=640, height=480)],
+                         ids=["32x24", "256x256", "640x480"])
+def test_lines_are_the_specified_text(config):
+    got, want = send(config, random_results(config, 6, seed=config.width), stalls=False)
+    assert got == want
+
+
+def test_lines_survive_back_pressure():
+    got, want = send(SMALL, random_results(SMALL, 5, seed=9), stalls=True)
+    assert got == want
+
+
+def test_field_widths_hold_the_largest_values():
+    digits = field_digits(StereoConfig(width=640, height=480))
+    assert digits == {"frame": 3, "nearest_disparity": 2, "distance_cm": 5, "peak_count": 6}
+
+
+def test_a_result_during_a_line_is_left_out():
+    dut = ResultLine(SMALL)
+    line = "frame 007: no vehicle\r\n"
+    received = []
+    more = []
+
+    async def producer(ctx):
+        ctx.set(dut.frame, 7)
+        ctx.set(dut.done, 1)
+        await ctx.tick()
+        ctx.set(dut.frame, 8)              # a second result while the first line leaves
+        await ctx.tick().repeat(5)
+        ctx.set(dut.done, 0)
+
+    async def consumer(ctx):
+        await collect_ready(ctx, dut.o, len(line), received)
+        ctx.set(dut.o.ready, 1)
+        for _ in range(300):               # and nothing after it
+            await ctx.tick()
+            more.append(ctx.get(dut.o.valid))
+
+    simulate(dut, producer, consumer)
+    assert "".join(map(chr, received)) == line
+    assert not any(more)

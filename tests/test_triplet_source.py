@@ -1,0 +1,72 @@
+"""TripletSource: the stored triplet played as three cameras, through the camera ports."""
+
+import numpy as np
+import pytest
+from amaranth.hdl import Module
+
+from trinocular.hdl.camera_port import CameraPort
+from trinocular.hdl.core import CAMERAS
+from trinocular.hdl.triplet_source import TripletSource
+from trinocular.sim.drive import simulate
+
+
+def triplet(shape=(4, 6), seed=0):
+    rng = np.random.default_rng(seed)
+    return tuple(rng.integers(0, 256, shape, dtype=np.uint8) for _ in range(3))
+
+
+@pytest.mark.parametrize("divisor, h_blank, v_blank", [(4, 1, 1), (6, 5, 3)])
+def test_plays_the_three_images_over_and_over(divisor, h_blank, v_blank):
+    images = triplet()
+    source = TripletSource(images, pixel_divisor=divisor, h_blank=h_blank, v_blank=v_blank)
+    m = Module()
+    m.submodules.source = source
+    ports = {}
+    for name in CAMERAS:
+        m.submodules[name] = ports[name] = port = CameraPort()
+        for pin in ("pclk", "fv", "lv", "data"):
+            m.d.comb += getattr(port.pins, pin).eq(getattr(getattr(source, name), pin))
+    out = {name: [] for name in CAMERAS}
+    starts = []
+
+    async def testbench(ctx):
+        for cycle in range(3 * source.cycles_per_frame):
+            await ctx.tick()
+            for name in CAMERAS:
+                o = ports[name].o
+                if ctx.get(o.valid):
+                    out[name].append(ctx.get(o.payload.data))
+                    if name == "left" and ctx.get(o.payload.first):
+                        starts.append(cycle)
+
+    simulate(m, testbench)
+    for name, image in zip(CAMERAS, images):
+        pixels = [int(v) for v in image.reshape(-1)]
+        assert out[name][:2 * len(pixels)] == pixels * 2, name
+    # The cameras are in step, and a frame starts every `cycles_per_frame` cycles.
+    assert len({len(v) for v in out.values()}) == 1
+    assert np.diff(starts).tolist() == [source.cycles_per_frame] * (len(starts) - 1)
+    assert len(starts) >= 2
+
+
+def test_images_are_checked():
+    message = r"^Images must be three 2-D uint8 arrays of one shape, left, centre and right$"
+    with pytest.raises(TypeError, match=message):
+        TripletSource(triplet()[:2])
+    with pytest.raises(TypeError, match=message):
+        TripletSource((*triplet()[:2], np.zeros((4, 7), np.uint8)))
+    with pytest.raises(TypeError, match=message):
+        TripletSource(tuple(i.astype(np.uint16) for i in triplet()))
+
+
+def test_divisor_and_blanking_are_checked():
+    with pytest.raises(TypeError, match=r"^Pixel divisor must be an even integer of at least 4, "
+                                        r"not 5$"):
+        TripletSource(triplet(), pixel_divisor=5)
+    with pytest.raises(TypeError, match=r"not 2$"):
+        TripletSource(triplet(), pixel_divisor=2)
+    with pytest.raises(TypeError, match=r"^Horizontal blanking must be a positive integer, "
+                                        r"not 0$"):
+        TripletSource(triplet(), h_blank=0)
+    with pytest.raises(TypeError, match=r"^Vertical blanking must be a positive integer"):
+        TripletSource(triplet(), v_blank=-1)
