@@ -39,10 +39,21 @@ def matching_cycles_per_group(config):
 
 
 def cycles_per_frame(config):
-    """``S + (G − 1) · max(S, R) + R + 5``: :attr:`Matcher.cycles_per_frame`."""
+    """``S + (G − 1) · max(S, R) + R + 6``: :attr:`Matcher.cycles_per_frame`."""
     s = matching_cycles_per_group(config)
     r = config.lanes * config.width
-    return s + (config.height // config.lanes - 1) * max(s, r) + r + 5
+    return s + (config.height // config.lanes - 1) * max(s, r) + r + 6
+
+
+def _first_hit(hits, disparities):
+    """``(any, at least two, the disparity of the first hit)`` of a block's gate outputs, as
+    trees of depth log2(P) (chains of P would not fit a clock cycle at P = 8 or 16)."""
+    if len(hits) == 1:
+        return hits[0], 0, disparities[0]
+    half = len(hits) // 2
+    any_a, two_a, first_a = _first_hit(hits[:half], disparities[:half])
+    any_b, two_b, first_b = _first_hit(hits[half:], disparities[half:])
+    return any_a | any_b, two_a | two_b | (any_a & any_b), Mux(any_a, first_a, first_b)
 
 
 class _Store(Elaboratable):
@@ -261,9 +272,9 @@ class Matcher(wiring.Component):
 
         With the features stored and ``o`` always ready: each group is matched in ``S`` cycles
         and leaves in ``R = lanes · W``; a group's matching waits for the bank of the group two
-        before it to be emptied, so the frame takes ``S + (G − 1) · max(S, R) + R + 5``
-        (one cycle for the frame stores' read, one for the register after it, one each for the
-        bank read, the word register and the output register).
+        before it to be emptied, so the frame takes ``S + (G − 1) · max(S, R) + R + 6``
+        (one cycle each for the read addresses, the frame stores' read and the register after
+        it, the bank read, the word register and the output register).
         """
         return cycles_per_frame(self._config)
 
@@ -351,12 +362,13 @@ class Matcher(wiring.Component):
         base = Signal(range(groups * width + 1))
         x = Signal(range(width))
         top = Signal(d_shape)          # the largest disparity of this cycle's block
-        columns = Signal(range(dmax + 2))  # n(x) = min(x, W−1−x, Dmax) + 1
-        nearer = Signal(range(width))      # min(x, W−1−x)
-        m.d.comb += [
-            nearer.eq(Mux(x < width - 1 - x, x, width - 1 - x)),
-            columns.eq(Mux(nearer < dmax, nearer, dmax) + 1),
-        ]
+        column_top = Signal(d_shape)   # top of the column's first block: n(x) − 1
+        # n(x + 1) − 1 = min(x + 1, W − 2 − x, Dmax), with x compared to constants only (the
+        # next column may start in the very next cycle).
+        next_top = Signal(d_shape)
+        m.d.comb += next_top.eq(Mux(x <= (width - 3) // 2,
+                                    Mux(x <= dmax - 1, x + 1, dmax),
+                                    Mux(x >= width - 2 - dmax, width - 2 - x, dmax)))
 
         bank = group[0]
         go = Signal()
@@ -367,48 +379,65 @@ class Matcher(wiring.Component):
         reads_l = stores["left"].reads
         read_c = stores["center"].reads[0]
         disparities = [Signal(range(-p, dmax + 1), name=f"d_{k}") for k in range(p)]
-        for k, d in enumerate(disparities):
-            m.d.comb += [
-                d.eq(Cat(top, 0).as_signed() - k),
-                reads_r[k].addr.eq(base + x - d),   # R(x − d)
-                reads_l[k].addr.eq(base + x + d),   # L(x + d)
-                reads_r[k].en.eq(go),
-                reads_l[k].en.eq(go),
-            ]
-        m.d.comb += [read_c.addr.eq(base + x), read_c.en.eq(go)]
+        m.d.comb += [d.eq(Cat(top, 0).as_signed() - k) for k, d in enumerate(disparities)]
 
-        # Stage B's view of this cycle (registered with the reads).
-        b_valid = Signal()
-        b_first = Signal()   # first block of the column
-        b_last = Signal()    # last block of the column
-        b_last_column = Signal()
-        b_x = Signal.like(x)
-        b_bank = Signal()
-        b_d = [Signal.like(d, name=f"b_d_{k}") for k, d in enumerate(disparities)]
-        m.d.sync += b_valid.eq(go)
+        # Stage A: this cycle's block registered, with the read addresses (so that no adder
+        # stands between a register and a block RAM's address).
+        a_valid = Signal()
+        a_first = Signal()   # first block of the column
+        a_last = Signal()    # last block of the column
+        a_last_column = Signal()
+        a_x = Signal.like(x)
+        a_bank = Signal()
+        a_d = [Signal.like(d, name=f"a_d_{k}") for k, d in enumerate(disparities)]
+        a_right = [Signal.like(r.addr, name=f"a_right_{k}") for k, r in enumerate(reads_r)]
+        a_left = [Signal.like(r.addr, name=f"a_left_{k}") for k, r in enumerate(reads_l)]
+        a_centre = Signal.like(read_c.addr)
+        m.d.sync += a_valid.eq(go)
         with m.If(go):
             m.d.sync += [
-                b_first.eq(top == columns - 1),
-                b_last.eq(top < p),
-                b_last_column.eq(x == width - 1),
-                b_x.eq(x),
-                b_bank.eq(bank),
-                *[bd.eq(d) for bd, d in zip(b_d, disparities)],
+                a_first.eq(top == column_top),
+                a_last.eq(top < p),
+                a_last_column.eq(x == width - 1),
+                a_x.eq(x),
+                a_bank.eq(bank),
+                *[ad.eq(d) for ad, d in zip(a_d, disparities)],
+                *[ar.eq(base + x - d) for ar, d in zip(a_right, disparities)],   # R(x − d)
+                *[al.eq(base + x + d) for al, d in zip(a_left, disparities)],    # L(x + d)
+                a_centre.eq(base + x),
             ]
+        for k in range(p):
+            m.d.comb += [reads_r[k].addr.eq(a_right[k]), reads_r[k].en.eq(a_valid),
+                         reads_l[k].addr.eq(a_left[k]), reads_l[k].en.eq(a_valid)]
+        m.d.comb += [read_c.addr.eq(a_centre), read_c.en.eq(a_valid)]
+
+        # Stage B's view of the block (registered with the reads).
+        b_valid = Signal()
+        b_first = Signal.like(a_first)
+        b_last = Signal.like(a_last)
+        b_last_column = Signal.like(a_last_column)
+        b_x = Signal.like(a_x)
+        b_bank = Signal.like(a_bank)
+        b_d = [Signal.like(ad, name=f"b_d_{k}") for k, ad in enumerate(a_d)]
+        m.d.sync += b_valid.eq(a_valid)
+        with m.If(a_valid):
+            m.d.sync += [
+                b_first.eq(a_first), b_last.eq(a_last), b_last_column.eq(a_last_column),
+                b_x.eq(a_x), b_bank.eq(a_bank), *[bd.eq(ad) for bd, ad in zip(b_d, a_d)],
+            ]
+        with m.If(go):
             with m.If(top < p):          # the column's last block
                 with m.If(x == width - 1):
                     m.d.sync += [x.eq(0), base.eq(base + width), group.eq(group + 1)]
                     # The first column of every group matches d = 0 only.
-                    m.d.sync += top.eq(0)
+                    m.d.sync += [top.eq(0), column_top.eq(0)]
                 with m.Else():
-                    next_columns = Mux(x + 1 < dmax, x + 1, dmax) + 1
-                    m.d.sync += [x.eq(x + 1),
-                                 top.eq(Mux(width - 2 - x < next_columns - 1,
-                                            width - 2 - x, next_columns - 1))]
+                    m.d.sync += [x.eq(x + 1), top.eq(next_top), column_top.eq(next_top)]
             with m.Else():
                 m.d.sync += top.eq(top - p)
         with m.If(idle & armed & taken["left"] & taken["center"] & taken["right"]):
-            m.d.sync += [running.eq(1), group.eq(0), base.eq(0), x.eq(0), top.eq(0)]
+            m.d.sync += [running.eq(1), group.eq(0), base.eq(0), x.eq(0), top.eq(0),
+                         column_top.eq(0)]
         with m.If(go & (top < p) & (x == width - 1) & (group == groups - 1)):
             m.d.sync += running.eq(0)
 
@@ -429,10 +458,14 @@ class Matcher(wiring.Component):
             m.d.sync += [
                 c_first.eq(b_first), c_last.eq(b_last), c_last_column.eq(b_last_column),
                 c_x.eq(b_x), c_bank.eq(b_bank), *[cd.eq(bd) for cd, bd in zip(c_d, b_d)],
-                *[rd.eq(r.data) for rd, r in zip(right_data, reads_r)],
-                *[ld.eq(r.data) for ld, r in zip(left_data, reads_l)],
-                centre_data.eq(read_c.data),
             ]
+        # The reads are taken in every cycle (plain flip-flops: no enable logic between the
+        # block RAM and them); stage C looks at them only when c_valid.
+        m.d.sync += [
+            *[rd.eq(r.data) for rd, r in zip(right_data, reads_r)],
+            *[ld.eq(r.data) for ld, r in zip(left_data, reads_l)],
+            centre_data.eq(read_c.data),
+        ]
 
         # --- stage C: the AND3 gates and the D / V / M registers of the column -------------
         centre = centre_data
@@ -448,14 +481,11 @@ class Matcher(wiring.Component):
             old = Signal(pixel, name=f"old_{lane}")
             m.d.comb += old.eq(Mux(c_first, 0, state[lane]))
             # Descending d: the first hit of the block is its largest d (§4.3: keep nearest).
-            first_hit = c_d[p - 1]
-            for k in reversed(range(p)):
-                first_hit = Mux(hits[k], c_d[k], first_hit)
-            count = sum(hits) + old.match
+            any_hit, two_hits, first_hit = _first_hit(hits, c_d)
             m.d.comb += [
-                result[lane].match.eq(old.match | Cat(*hits).any()),
+                result[lane].match.eq(old.match | any_hit),
                 result[lane].disparity.eq(Mux(old.match, old.disparity, first_hit)),
-                result[lane].multi.eq(old.multi | (count > 1)),
+                result[lane].multi.eq(old.multi | two_hits | (old.match & any_hit)),
             ]
             with m.If(c_valid):
                 m.d.sync += state[lane].eq(result[lane])

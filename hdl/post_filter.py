@@ -221,15 +221,13 @@ class PostFilter(wiring.Component):
             with m.State("SCAN"):
                 m.d.comb += [self.busy.eq(1), scan_add.addr.eq(j), scan_sub.addr.eq(far),
                              scan_key.addr.eq(d0)]
-                next_candidate = d1 + 1
+                # The next candidate is d1 + 1; its tests compare d1 with constants.
                 m.d.sync += [j.eq(j - 1), d0.eq(d0 - 1), far.eq(far - 1), d1.eq(d0),
-                             candidate.eq(next_candidate),
-                             candidate_ok.eq((next_candidate >= dmin) & (next_candidate <= dmax)),
-                             scan_over.eq(next_candidate <= dmin),
-                             probe_start.eq(Mux(next_candidate + w > dmax, dmax,
-                                                next_candidate + w)),
-                             probe_end.eq(Mux(next_candidate - w < dmin, dmin,
-                                              next_candidate - w)),
+                             candidate.eq(d1 + 1),
+                             candidate_ok.eq((d1 >= dmin - 1) & (d1 <= dmax - 1)),
+                             scan_over.eq(d1 <= dmin - 1),
+                             probe_start.eq(Mux(d1 >= dmax - w, dmax, d1 + 1 + w)),
+                             probe_end.eq(Mux(d1 <= dmin + w - 2, dmin, d1 + 1 - w)),
                              strong.eq(keys[0].hw > c.histogram_threshold),
                              rising.eq(keys[0].as_value() > keys[1].as_value()),
                              add_ok.eq((j >= 0) & (j <= dmax)), sub_ok.eq(far <= dmax),
