@@ -188,7 +188,9 @@ class Matcher(wiring.Component):
     ``2 · W · H`` bits per camera. A frame is taken only whole, and only when the matcher is
     idle (``ready``): the cameras number their frames, and all three take the same number, the
     first that none of them has started, so frames are never mixed even if the cameras are
-    out of step by part of a frame.
+    out of step by part of a frame. Each of the ``P`` disparities of a cycle reads the left
+    and the right store through a port of its own, and a block RAM has two: synthesis
+    replicates those two stores ``P`` times (at 256 × 256, 8 ECP5 block RAMs per copy).
 
     **Schedule.** Row group by row group (``lanes`` rows, 2 · ``lanes`` AND3 gates per
     disparity), as soon as all three cameras have delivered the group; within a group, column
