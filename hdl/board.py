@@ -59,14 +59,15 @@ class BoardTop(wiring.Component):
     def __init__(self, config, *, test_images=None, baud_divisor=217,
                  pixel_divisor=MIN_PIXEL_DIVISOR):
         self._config = require_config(config)
-        self.core = StereoCore(config)
-        self.source = None
         if test_images is not None:
-            self.source = TripletSource(test_images, pixel_divisor=pixel_divisor)
             shape = test_images[0].shape
             if shape != (config.height, config.width):
                 raise TypeError(f"Test images must be {config.height} x {config.width} (height "
                                 f"x width) like the configuration, not {shape[0]} x {shape[1]}")
+        self.core = StereoCore(config)
+        self.source = None
+        if test_images is not None:
+            self.source = TripletSource(test_images, pixel_divisor=pixel_divisor)
         self.uart = UARTTransmitter(baud_divisor)
         self.line = ResultLine(config)
         members = {"tx": Out(1), "leds": Out(LED_COUNT)}

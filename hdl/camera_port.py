@@ -24,7 +24,8 @@ class CameraPort(wiring.Component):
     The port's four inputs pass through two-flip-flop synchronisers (the camera's pixel clock
     is not the system clock); at each rising edge of the synchronised ``pclk`` the synchronised
     ``fv``, ``lv`` and ``data`` are taken, and a pixel leaves on ``o`` when ``fv`` and ``lv``
-    are both high. The first pixel after ``fv`` rises carries ``first``. So ``data`` must be
+    are both high. The first pixel after ``fv`` rises carries ``first`` (a frame already under
+    way at reset is passed on without it, as the tail of an unknown frame). So ``data`` must be
     stable from two system clocks before each pixel clock's rising edge to two after, which a
     camera that changes it on the falling edge meets with a pixel clock of at most a quarter of
     the system clock (:data:`MIN_PIXEL_DIVISOR`).
@@ -58,7 +59,9 @@ class CameraPort(wiring.Component):
             m.submodules[f"sync_{name}"] = cdc.FFSynchronizer(pin, synced)
 
         last_pclk = Signal()
-        last_fv = Signal()
+        # As if fv had been high before reset: a frame under way at reset is not taken for a
+        # new one (it would be short); the first frame is the first after fv has been low.
+        last_fv = Signal(init=1)
         new_frame = Signal()   # fv has risen; the next pixel is the frame's first
         m.d.sync += last_pclk.eq(pclk)
         rising = pclk & ~last_pclk

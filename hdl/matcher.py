@@ -56,6 +56,24 @@ def _first_hit(hits, disparities):
     return any_a | any_b, two_a | two_b | (any_a & any_b), Mux(any_a, first_a, first_b)
 
 
+class _WordRead:
+    """A read of all lanes of a store's word: ``addr``, ``en`` in; ``data`` out (next cycle)."""
+
+    def __init__(self, depth, word):
+        self.addr = Signal(range(depth))
+        self.en = Signal(init=1)
+        self.data = Signal(word)
+
+
+class _WordWrite:
+    """A write into a store's word: ``addr``, ``data``, and ``en`` with a bit per lane."""
+
+    def __init__(self, depth, word):
+        self.addr = Signal(range(depth))
+        self.data = Signal(word)
+        self.en = Signal(word.length)
+
+
 class _Store(Elaboratable):
     """One camera's segment bits of one frame, as words of ``lanes`` rows × 2 polarities.
 
@@ -80,15 +98,28 @@ class _Store(Elaboratable):
         self.next_frame = Signal(FRAME_BITS, init=1)  # out: frame + 1, from its own register
         self.frame_after = Signal(FRAME_BITS)  # out: `frame` after this cycle
         self.groups = Signal(range(groups + 1))  # out: complete groups of the captured frame
-        self.memory = memory.Memory(shape=self.word, depth=self.depth, init=[])
-        self.reads = [self.memory.read_port() for _ in range(read_ports)]
+        # One memory per lane (row of the group), all addressed alike: each is a whole block
+        # RAM of 2-bit words at 256 × 256 (8192 × 2), so none needs an output multiplexer.
+        self.memories = [memory.Memory(shape=EDGE_LAYOUT, depth=self.depth, init=[])
+                         for _ in range(config.lanes)]
+        self.reads = [_WordRead(self.depth, self.word) for _ in range(read_ports)]
 
     def elaborate(self, platform):
         m = Module()
         c = self._config
         width, lanes = c.width, c.lanes
-        m.submodules.memory = self.memory
-        write = self.memory.write_port(granularity=1)
+        for lane, lane_memory in enumerate(self.memories):
+            m.submodules[f"lane_{lane}"] = lane_memory
+            for read in self.reads:
+                port = lane_memory.read_port()
+                m.d.comb += [port.addr.eq(read.addr), port.en.eq(read.en),
+                             read.data[lane].eq(port.data)]
+        # The write of one pixel: one lane's memory (`en` has a bit per lane).
+        write = _WordWrite(self.depth, self.word)
+        for lane, lane_memory in enumerate(self.memories):
+            port = lane_memory.write_port()
+            m.d.comb += [port.addr.eq(write.addr), port.data.eq(write.data[lane]),
+                         port.en.eq(write.en[lane])]
 
         x = Signal(range(width))
         lane = Signal(range(lanes))

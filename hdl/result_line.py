@@ -28,8 +28,9 @@ def field_digits(config):
 def line_program(config, found):
     """The line as tokens: characters, and ``(field, digits)`` for a number.
 
-    With a vehicle: ``frame 001: d 042, 01234 cm, 00567 peaks``; without:
-    ``frame 001: no vehicle``; each ends in CR LF.
+    With a vehicle, at the defaults (Dmax 96, 256 × 256): ``frame 001: d 42, 00457 cm, 00567
+    peaks``; without: ``frame 001: no vehicle``; each ends in CR LF. The frame number is the
+    core's, modulo 256 (``frame 000`` follows ``frame 255``).
     """
     digits = field_digits(config)
 

@@ -7,16 +7,17 @@ from trinocular.hdl.camera_port import MIN_PIXEL_DIVISOR, CameraPort
 from trinocular.sim.drive import simulate
 
 
-def camera_waveform(frames, rng, *, h_blank=3, v_blank=2, slowest=7):
+def camera_waveform(frames, rng, *, h_blank=3, v_blank=2, slowest=7, lead=0):
     """Per system cycle, the pins ``(pclk, fv, lv, data)`` of a camera sending ``frames``.
 
     Each pixel clock lasts a random 4 … ``slowest`` cycles (an uneven clock, but never faster
-    than a quarter of the system clock); data, fv and lv change when pclk falls.
+    than a quarter of the system clock); data, fv and lv change when pclk falls. ``lead``
+    pixel clocks of fv high and lv low come before each frame's first line.
     """
     pixels = []        # (fv, lv, data) per pixel clock
     for frame in frames:
         height, width = frame.shape
-        pixels += [(0, 0, 0)] * v_blank
+        pixels += [(0, 0, 0)] * v_blank + [(1, 0, 0)] * lead
         for y in range(height):
             pixels += [(1, 1, int(v)) for v in frame[y]] + [(1, 0, 0)] * h_blank
         pixels += [(0, 0, 0)] * v_blank
@@ -29,6 +30,7 @@ def camera_waveform(frames, rng, *, h_blank=3, v_blank=2, slowest=7):
 
 
 def run(waveform):
+    """The pixels ``(data, first)`` a CameraPort makes of ``waveform``."""
     dut = CameraPort()
     out = []
 
@@ -91,3 +93,27 @@ def test_latency_from_the_pixel_clock_edge():
 
     simulate(dut, testbench)
     assert seen == [(dut.latency, 0x3C)]
+
+
+def test_frame_valid_before_line_valid():
+    # The usual sensor timing: fv rises some pixel clocks before the first line's lv.
+    rng = np.random.default_rng(4)
+    frames = [rng.integers(0, 256, (3, 5), dtype=np.uint8) for _ in range(2)]
+    out = run(camera_waveform(frames, rng, lead=4))
+    assert [d for d, _ in out] == [int(v) for f in frames for v in f.reshape(-1)]
+    assert [k for k, (_, first) in enumerate(out) if first] == [0, 15]
+
+
+def test_a_frame_under_way_at_reset_is_not_a_new_one():
+    # The port starts in the middle of a frame (fv already high, lines coming): those pixels
+    # pass without `first`; the next frame, after fv has been low, is the first one.
+    rng = np.random.default_rng(5)
+    frame = np.arange(20, dtype=np.uint8).reshape(4, 5)
+    whole = camera_waveform([frame, frame], rng, v_blank=2)
+    pclk_high = [k for k, (pclk, fv, lv, _) in enumerate(whole) if pclk and lv]
+    start = pclk_high[7 * MIN_PIXEL_DIVISOR] - 1        # a few pixels into the first frame
+    out = run(whole[start:])
+    firsts = [k for k, (_, first) in enumerate(out) if first]
+    assert len(firsts) == 1
+    assert [d for d, _ in out[firsts[0]:]] == list(range(20))
+    assert 0 < firsts[0] < 20                            # the partial frame came before it

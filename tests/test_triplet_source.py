@@ -27,6 +27,8 @@ def test_plays_the_three_images_over_and_over(divisor, h_blank, v_blank):
         for pin in ("pclk", "fv", "lv", "data"):
             m.d.comb += getattr(port.pins, pin).eq(getattr(getattr(source, name), pin))
     out = {name: [] for name in CAMERAS}
+    cycles = {name: [] for name in CAMERAS}
+    firsts = {name: [] for name in CAMERAS}
     starts = []
 
     async def testbench(ctx):
@@ -35,16 +37,23 @@ def test_plays_the_three_images_over_and_over(divisor, h_blank, v_blank):
             for name in CAMERAS:
                 o = ports[name].o
                 if ctx.get(o.valid):
+                    if ctx.get(o.payload.first):
+                        firsts[name].append(len(out[name]))
+                        if name == "left":
+                            starts.append(cycle)
                     out[name].append(ctx.get(o.payload.data))
-                    if name == "left" and ctx.get(o.payload.first):
-                        starts.append(cycle)
+                    cycles[name].append(cycle)
 
     simulate(m, testbench)
     for name, image in zip(CAMERAS, images):
         pixels = [int(v) for v in image.reshape(-1)]
         assert out[name][:2 * len(pixels)] == pixels * 2, name
-    # The cameras are in step, and a frame starts every `cycles_per_frame` cycles.
-    assert len({len(v) for v in out.values()}) == 1
+    # The cameras are in step (each pixel in the same cycle), `first` is on every frame's
+    # pixel 0, and a frame starts every `cycles_per_frame` cycles.
+    assert cycles["left"] == cycles["center"] == cycles["right"]
+    pixels = images[0].size
+    for name in CAMERAS:
+        assert firsts[name] == list(range(0, len(out[name]), pixels)), name
     assert np.diff(starts).tolist() == [source.cycles_per_frame] * (len(starts) - 1)
     assert len(starts) >= 2
 
