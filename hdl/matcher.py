@@ -414,27 +414,32 @@ class Matcher(wiring.Component):
         disparities = [Signal(range(-p, dmax + 1), name=f"d_{k}") for k in range(p)]
         m.d.comb += [d.eq(Cat(top, 0).as_signed() - k) for k, d in enumerate(disparities)]
 
+        # A block of P disparities as it moves through the stages.
+        block_layout = data.StructLayout({
+            "first": 1,          # first block of the column
+            "last": 1,           # last block of the column
+            "last_column": 1,
+            "x": range(width),
+            "bank": 1,
+            "d": data.ArrayLayout(disparities[0].shape(), p),
+        })
+
         # Stage A: this cycle's block registered, with the read addresses (so that no adder
         # stands between a register and a block RAM's address).
         a_valid = Signal()
-        a_first = Signal()   # first block of the column
-        a_last = Signal()    # last block of the column
-        a_last_column = Signal()
-        a_x = Signal.like(x)
-        a_bank = Signal()
-        a_d = [Signal.like(d, name=f"a_d_{k}") for k, d in enumerate(disparities)]
+        a_block = Signal(block_layout)
         a_right = [Signal.like(r.addr, name=f"a_right_{k}") for k, r in enumerate(reads_r)]
         a_left = [Signal.like(r.addr, name=f"a_left_{k}") for k, r in enumerate(reads_l)]
         a_centre = Signal.like(read_c.addr)
         m.d.sync += a_valid.eq(go)
         with m.If(go):
             m.d.sync += [
-                a_first.eq(top == column_top),
-                a_last.eq(top < p),
-                a_last_column.eq(x == width - 1),
-                a_x.eq(x),
-                a_bank.eq(bank),
-                *[ad.eq(d) for ad, d in zip(a_d, disparities)],
+                a_block.first.eq(top == column_top),
+                a_block.last.eq(top < p),
+                a_block.last_column.eq(x == width - 1),
+                a_block.x.eq(x),
+                a_block.bank.eq(bank),
+                *[a_block.d[k].eq(d) for k, d in enumerate(disparities)],
                 *[ar.eq(base + x - d) for ar, d in zip(a_right, disparities)],   # R(x − d)
                 *[al.eq(base + x + d) for al, d in zip(a_left, disparities)],    # L(x + d)
                 a_centre.eq(base + x),
@@ -446,18 +451,10 @@ class Matcher(wiring.Component):
 
         # Stage B's view of the block (registered with the reads).
         b_valid = Signal()
-        b_first = Signal.like(a_first)
-        b_last = Signal.like(a_last)
-        b_last_column = Signal.like(a_last_column)
-        b_x = Signal.like(a_x)
-        b_bank = Signal.like(a_bank)
-        b_d = [Signal.like(ad, name=f"b_d_{k}") for k, ad in enumerate(a_d)]
+        b_block = Signal(block_layout)
         m.d.sync += b_valid.eq(a_valid)
         with m.If(a_valid):
-            m.d.sync += [
-                b_first.eq(a_first), b_last.eq(a_last), b_last_column.eq(a_last_column),
-                b_x.eq(a_x), b_bank.eq(a_bank), *[bd.eq(ad) for bd, ad in zip(b_d, a_d)],
-            ]
+            m.d.sync += b_block.eq(a_block)
         with m.If(go):
             with m.If(top < p):          # the column's last block
                 with m.If(x == width - 1):
@@ -477,21 +474,13 @@ class Matcher(wiring.Component):
         # Stage C: stage B's view and the reads registered once more (a block RAM's
         # clock-to-output time leaves no room for the gates in the same cycle).
         c_valid = Signal()
-        c_first = Signal.like(b_first)
-        c_last = Signal.like(b_last)
-        c_last_column = Signal.like(b_last_column)
-        c_x = Signal.like(b_x)
-        c_bank = Signal.like(b_bank)
-        c_d = [Signal.like(bd, name=f"c_d_{k}") for k, bd in enumerate(b_d)]
+        c_block = Signal(block_layout)
         right_data = [Signal.like(r.data, name=f"right_data_{k}") for k, r in enumerate(reads_r)]
         left_data = [Signal.like(r.data, name=f"left_data_{k}") for k, r in enumerate(reads_l)]
         centre_data = Signal.like(read_c.data)
         m.d.sync += c_valid.eq(b_valid)
         with m.If(b_valid):
-            m.d.sync += [
-                c_first.eq(b_first), c_last.eq(b_last), c_last_column.eq(b_last_column),
-                c_x.eq(b_x), c_bank.eq(b_bank), *[cd.eq(bd) for cd, bd in zip(c_d, b_d)],
-            ]
+            m.d.sync += c_block.eq(b_block)
         # The reads are taken in every cycle (plain flip-flops: no enable logic between the
         # block RAM and them); stage C looks at them only when c_valid.
         m.d.sync += [
@@ -510,11 +499,11 @@ class Matcher(wiring.Component):
                 r = right_data[k][lane].as_value()
                 l_ = left_data[k][lane].as_value()
                 gate = (r & centre[lane].as_value() & l_).any()  # OR over polarity
-                hits.append(gate & (c_d[k] >= 0))
+                hits.append(gate & (c_block.d[k] >= 0))
             old = Signal(pixel, name=f"old_{lane}")
-            m.d.comb += old.eq(Mux(c_first, 0, state[lane]))
+            m.d.comb += old.eq(Mux(c_block.first, 0, state[lane]))
             # Descending d: the first hit of the block is its largest d (§4.3: keep nearest).
-            any_hit, two_hits, first_hit = _first_hit(hits, c_d)
+            any_hit, two_hits, first_hit = _first_hit(hits, [c_block.d[k] for k in range(p)])
             m.d.comb += [
                 result[lane].match.eq(old.match | any_hit),
                 result[lane].disparity.eq(Mux(old.match, old.disparity, first_hit)),
@@ -523,13 +512,13 @@ class Matcher(wiring.Component):
             with m.If(c_valid):
                 m.d.sync += state[lane].eq(result[lane])
         m.d.comb += [
-            bank_write.addr.eq(c_bank * width + c_x),
-            bank_write.en.eq(c_valid & c_last),
+            bank_write.addr.eq(c_block.bank * width + c_block.x),
+            bank_write.en.eq(c_valid & c_block.last),
             bank_write.data.eq(Cat(*[r.as_value() for r in result])),
         ]
         set_full = Signal(2)
-        with m.If(c_valid & c_last & c_last_column):
-            m.d.comb += set_full.eq(1 << c_bank)
+        with m.If(c_valid & c_block.last & c_block.last_column):
+            m.d.comb += set_full.eq(1 << c_block.bank)
 
         # --- output: the banks in raster order ----------------------------------------------
         # Three stages that advance together: the bank read (`read_valid`, with the lane and
