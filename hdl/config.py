@@ -44,6 +44,11 @@ class StereoConfig:
     parallel_disparities : int
         Disparities matched in parallel by the matcher (default 1, the paper's 16 gates);
         ``2 · lanes · parallel_disparities`` AND3 gates in all.
+    overlap_frames : bool
+        The matcher takes the next frame as soon as the current one has arrived whole, while
+        its last row groups are still being matched (default False: only when idle). With a
+        matcher that keeps pace with the cameras this takes every frame of free-running
+        cameras; a new frame whose writes would reach rows not yet matched is dropped whole.
     gradient_threshold : int
         Thinning threshold ``T`` on the 7-bit gradient magnitude (§4.2 condition 1): an edge
         needs ``|g| > T``. From 0 to 62.
@@ -91,6 +96,7 @@ class StereoConfig:
     max_disparity: int = 96
     lanes: int = 8
     parallel_disparities: int = 1
+    overlap_frames: bool = False
     gradient_threshold: int = 6
     dark_level: int = 8
     ratio_scale: int = 32
@@ -109,6 +115,8 @@ class StereoConfig:
         _check_int("max_disparity", self.max_disparity, 0, 255)
         _check_int("lanes", self.lanes, 1, 64)
         _check_int("parallel_disparities", self.parallel_disparities, 1, 256)
+        if not isinstance(self.overlap_frames, bool):
+            raise TypeError(f"overlap_frames must be True or False, not {self.overlap_frames!r}")
         _check_int("gradient_threshold", self.gradient_threshold, 0, 62)
         _check_int("dark_level", self.dark_level, 1, 127)
         _check_int("ratio_scale", self.ratio_scale, 1, 1024)

@@ -41,6 +41,9 @@ class StereoCore(wiring.Component):
     only when ``ready`` is high: from the moment it is idle, the three cameras' next frame
     (the same frame number for all three, see :attr:`frame`) is taken whole; frames that start
     while it is busy go through the feature extractors and are dropped, never mixed with another.
+    With ``overlap_frames`` the next frame is taken while the last one is still being matched,
+    and its map waits on ``o`` while the post filter finishes the last one; frames the matcher
+    cannot keep up with are dropped whole (:class:`~trinocular.hdl.matcher.Matcher`).
 
     Parameters
     ----------
@@ -62,7 +65,9 @@ class StereoCore(wiring.Component):
     ready : Out(1)
         The core will take the next frame that starts.
     frame : Out(8)
-        Number of the frame taken (or about to be), counting the cameras' frames from 1.
+        Number of the frame taken (or about to be), counting the cameras' frames from 1; with
+        ``overlap_frames``, of the frame whose map is on ``o`` (or was last), which is also
+        the frame of ``result`` at ``done``.
 
     From a frame's first pixel to its last pixel on ``o`` the core takes
     :attr:`map_cycles_per_frame` cycles (for cameras without gaps and ``o`` always ready), and
@@ -118,11 +123,16 @@ class StereoCore(wiring.Component):
         matcher, post = self.matcher, self.post_filter
         # This component's ports first, so that waveforms show them under their own names.
         o_ready = Signal()
+        # With overlap_frames the next frame's map may be ready while the post filter is
+        # still busy with the last one: it waits (the post filter's `busy` rises only after a
+        # frame's last pixel has left, so no pixel offered on `o` is ever withdrawn).
+        # Without, the matcher does not take a frame while the post filter is busy (`hold`).
+        held = post.busy if self._config.overlap_frames else 0
         m.d.comb += [
             o_ready.eq(self.o.ready),
             self.o.payload.eq(matcher.o.payload),
-            self.o.valid.eq(matcher.o.valid),
-            matcher.o.ready.eq(self.o.ready),
+            self.o.valid.eq(matcher.o.valid & ~held),
+            matcher.o.ready.eq(self.o.ready & ~held),
             self.histogram.payload.eq(post.histogram.payload),
             self.histogram.valid.eq(post.histogram.valid),
             self.result.eq(post.result),
@@ -138,7 +148,7 @@ class StereoCore(wiring.Component):
         m.submodules.post_filter = post
         m.d.comb += [
             # The post filter counts what leaves on `o`, as it leaves.
-            post.i.valid.eq(matcher.o.valid & self.o.ready),
+            post.i.valid.eq(matcher.o.valid & self.o.ready & ~held),
             post.i.payload.eq(matcher.o.payload),
             matcher.hold.eq(post.busy),
         ]

@@ -85,15 +85,22 @@ class _Store(Elaboratable):
     and writes nothing).
     """
 
-    def __init__(self, config, widen, read_ports):
+    def __init__(self, config, widen, read_ports, gated=False):
         self._config = config
         self._widen = widen
         self._read_ports = read_ports
+        self._gated = gated
         groups = config.height // config.lanes
         self.word = data.ArrayLayout(EDGE_LAYOUT, config.lanes)
         self.depth = groups * config.width
         self.i = raster_signature(input_layout(EDGE_LAYOUT)).flip().create()
         self.capture = Signal()      # in: take the frame that starts now (its `first` pixel)
+        self.abort = Signal()        # in: stop taking the frame being taken
+        # With `gated`: writes go only to groups below `limit` (the ones the matcher is
+        # through with); a pixel for another one is not written, the frame is given up and
+        # `blocked` is high.
+        self.limit = Signal(range(groups + 1), init=groups)  # in
+        self.blocked = Signal()      # out
         self.frame = Signal(FRAME_BITS)  # out: number of the frame this camera is sending
         self.next_frame = Signal(FRAME_BITS, init=1)  # out: frame + 1, from its own register
         self.frame_after = Signal(FRAME_BITS)  # out: `frame` after this cycle
@@ -135,28 +142,44 @@ class _Store(Elaboratable):
         group_written = Signal()
         m.d.sync += [write.addr.eq(w_addr), write.data.eq(w_data), write.en.eq(w_en),
                      group_written.eq(w_ends_group)]
-        with m.If(group_written):
+        # A group of the frame before may be counted up to two cycles after a new frame's
+        # first pixel (the centre's last column is written a cycle late): such a count is
+        # the old frame's and is left out (a new frame's first group takes far longer).
+        stale = Signal(range(3))
+        with m.If(stale != 0):
+            m.d.sync += stale.eq(stale - 1)
+        with m.If(group_written & (stale == 0)):
             m.d.sync += self.groups.eq(self.groups + 1)
         starting = self.i.valid & self.i.payload.first
         m.d.comb += self.frame_after.eq(Mux(starting, self.next_frame, self.frame))
+        group_index = Signal(range(c.height // lanes + 1))  # of the next pixel
         with m.If(self.i.valid):
             with m.If(self.i.payload.first):
                 m.d.sync += [self.frame.eq(self.next_frame),
                              self.next_frame.eq(self.next_frame + 1),
-                             x.eq(1), lane.eq(0), base.eq(0), capturing.eq(self.capture)]
+                             x.eq(1), lane.eq(0), base.eq(0), group_index.eq(0),
+                             capturing.eq(self.capture)]
                 with m.If(self.capture):
-                    m.d.sync += self.groups.eq(0)
+                    m.d.sync += [self.groups.eq(0), stale.eq(2)]
             with m.Elif(x == width - 1):
                 m.d.sync += [x.eq(0), lane.eq(Mux(lane == lanes - 1, 0, lane + 1))]
                 with m.If(lane == lanes - 1):
-                    m.d.sync += base.eq(base + width)
+                    m.d.sync += [base.eq(base + width), group_index.eq(group_index + 1)]
             with m.Else():
                 m.d.sync += x.eq(x + 1)
         # Position of the incoming pixel (the registers hold the next one's, except at `first`).
         px = Mux(self.i.payload.first, 0, x)
         plane = Mux(self.i.payload.first, 0, lane)
         pbase = Mux(self.i.payload.first, 0, base)
-        taking = self.i.valid & Mux(self.i.payload.first, self.capture, capturing)
+        offered = self.i.valid & Mux(self.i.payload.first, self.capture, capturing)
+        taking = Signal()
+        if self._gated:
+            allowed = Mux(self.i.payload.first, 0, group_index) < self.limit
+            m.d.comb += [taking.eq(offered & allowed), self.blocked.eq(offered & ~allowed)]
+        else:
+            m.d.comb += taking.eq(offered)
+        with m.If(self.abort | self.blocked):
+            m.d.sync += capturing.eq(0)
         row_end = Signal()  # the incoming pixel ends a row, and so perhaps a group
         m.d.comb += row_end.eq(taking & (px == width - 1))
 
@@ -219,7 +242,11 @@ class Matcher(wiring.Component):
     ``2 · W · H`` bits per camera. A frame is taken only whole, and only when the matcher is
     idle (``ready``): the cameras number their frames, and all three take the same number, the
     first that none of them has started, so frames are never mixed even if the cameras are
-    out of step by part of a frame. Each of the ``P`` disparities of a cycle reads the left
+    out of step by part of a frame. With ``overlap_frames`` the next frame is taken as soon as
+    the one in flight is being matched: each camera's store begins it as that camera ends the
+    frame before, and its writes go only to the row groups the matching of the older frame is
+    through with; a store that would write another drops the newer frame whole (all three
+    stop taking it), so a frame is never matched against a half-overwritten one. Each of the ``P`` disparities of a cycle reads the left
     and the right store through a port of its own, and a block RAM has two: synthesis
     replicates those two stores ``P`` times (at 256 × 256, 8 ECP5 block RAMs per copy).
 
@@ -251,14 +278,19 @@ class Matcher(wiring.Component):
     o : Out(stream of :func:`match_layout`)
         D / V / M of every pixel of each frame taken, in raster order; back-pressure allowed.
     ready : Out(1)
-        The matcher will take the next frame that starts (it is idle).
+        The matcher will take the next frame that starts (it is idle, or with
+        ``overlap_frames`` the frame in flight is being matched).
     frame : Out(8)
-        Number of the frame taken (or about to be): the cameras' frames count from 1 after
-        reset, modulo 256.
+        Number of the frame taken (or about to be); with ``overlap_frames``, of the frame whose
+        map is on ``o`` (or was last). The cameras' frames count from 1 after reset, modulo
+        256.
     busy : Out(1)
         A cycle of matching: the AND gates evaluate ``lanes`` rows at ``P`` disparities.
     hold : In(1)
-        Do not take a new frame (the post filter is still busy with the last one).
+        Do not take a new frame (the post filter is still busy with the last one); ignored
+        with ``overlap_frames``.
+    idle : Out(1)
+        No frame is in flight: every frame taken has left ``o`` completely.
 
     Raises
     ------
@@ -278,6 +310,7 @@ class Matcher(wiring.Component):
             "frame": Out(FRAME_BITS),
             "busy": Out(1),
             "hold": In(1),
+            "idle": Out(1),
         })
 
     @property
@@ -327,9 +360,9 @@ class Matcher(wiring.Component):
         d_shape = layout["disparity"].shape
 
         stores = {
-            "left": _Store(c, widen=False, read_ports=p),
-            "center": _Store(c, widen=True, read_ports=1),
-            "right": _Store(c, widen=False, read_ports=p),
+            "left": _Store(c, widen=False, read_ports=p, gated=c.overlap_frames),
+            "center": _Store(c, widen=True, read_ports=1, gated=c.overlap_frames),
+            "right": _Store(c, widen=False, read_ports=p, gated=c.overlap_frames),
         }
         for name, store in stores.items():
             m.submodules[f"{name}_store"] = store
@@ -339,7 +372,11 @@ class Matcher(wiring.Component):
             ]
 
         # --- taking a frame: all three cameras take frame number `target` -----------------
-        idle = Signal(init=1)          # no frame taken, or the last one has left completely
+        overlap = c.overlap_frames
+        in_flight = Signal(range(3))   # frames taken whose map has not left completely
+        to_match = Signal(range(3))    # frames taken whose matching has not started
+        idle = Signal()                # no frame taken, or the last one has left completely
+        m.d.comb += [idle.eq(in_flight == 0), self.idle.eq(idle)]
         armed = Signal()               # `target` is set; the cameras take it when it starts
         target = Signal(FRAME_BITS)
         taken = {name: Signal(name=f"taken_{name}") for name in stores}
@@ -354,7 +391,29 @@ class Matcher(wiring.Component):
         fl, fc, fr = (stores[n].frame_after for n in ("left", "center", "right"))
         newest = Mux(ahead(fl, fc), Mux(ahead(fl, fr), fl, fr), Mux(ahead(fc, fr), fc, fr))
         m.d.sync += upcoming.eq(newest + 1)
-        m.d.comb += self.ready.eq(idle & ~self.hold)
+
+        running = Signal()             # matching the frame taken
+        group = Signal(range(groups + 1))
+        # With overlap_frames, `behind[camera]`: that camera's store has begun a frame newer
+        # than the one being matched, so (frames being whole) it holds all of the older
+        # one's groups whatever its count says; `fresh[camera]`: and is still taking it.
+        behind = {name: Signal(name=f"behind_{name}") for name in stores}
+        fresh = {name: Signal(name=f"fresh_{name}") for name in stores}
+        newer = Cat(*behind.values()).any()
+
+        # Groups of the frame being matched delivered by all three cameras, registered (a
+        # cycle late is only cautious).
+        available = Signal(range(groups + 1))
+        gl, gc, gr = (Mux(behind[n], groups, stores[n].groups) if overlap else stores[n].groups
+                      for n in ("left", "center", "right"))
+        m.d.sync += available.eq(Mux(gl < gc, Mux(gl < gr, gl, gr), Mux(gc < gr, gc, gr)))
+        if overlap:
+            # The next frame may be taken once the one in flight is being matched (or is
+            # through matching); its cameras take it as each ends the one before.
+            m.d.comb += self.ready.eq(idle | ((in_flight == 1) & (to_match == 0) &
+                                              (~running | ~newer)))
+        else:
+            m.d.comb += self.ready.eq(idle & ~self.hold)
         # The frame to take: once armed, `target`; in the cycle of arming already the same
         # number, so that a camera starting a frame in that very cycle takes it.
         wanted = Signal(FRAME_BITS)
@@ -370,16 +429,49 @@ class Matcher(wiring.Component):
             m.d.comb += store.capture.eq(starts)
             with m.If(starts):
                 m.d.sync += taken[name].eq(1)
-        with m.If(armed & taken["left"] & taken["center"] & taken["right"]):
-            m.d.sync += [idle.eq(0), armed.eq(0)]
-            m.d.sync += [t.eq(0) for t in taken.values()]
-        m.d.comb += self.frame.eq(target)
+                if overlap:
+                    m.d.sync += [behind[name].eq(~idle), fresh[name].eq(~idle)]
+        took = Signal()                # all three have taken the frame: it is in flight
+        m.d.comb += took.eq(armed & taken["left"] & taken["center"] & taken["right"])
+        start = Signal()               # matching of the next frame starts
+        m.d.comb += start.eq(~running & ((to_match != 0) | took))
+        finished = Signal()            # the last pixel of a frame has left `o`
+        dropped = Signal()             # a frame being taken is given up (overlap_frames)
+        gone = Signal()                # ... after all three had taken it
+        m.d.comb += gone.eq(dropped & ((to_match != 0) | took))
+        m.d.sync += [
+            in_flight.eq(in_flight + took - finished - gone),
+            to_match.eq(to_match + took - start - gone),
+        ]
+        with m.If(took):
+            m.d.sync += [armed.eq(0), *[t.eq(0) for t in taken.values()]]
 
-        # Groups delivered by all three cameras, registered (a cycle late is only cautious:
-        # the counts never fall while a frame is matched).
-        available = Signal(range(groups + 1))
-        gl, gc, gr = (stores[n].groups for n in ("left", "center", "right"))
-        m.d.sync += available.eq(Mux(gl < gc, Mux(gl < gr, gl, gr), Mux(gc < gr, gc, gr)))
+        # The numbers of the frames in flight: taken (`pending`), matched, on `o`.
+        pending_number = Signal(FRAME_BITS)
+        matching_number = Signal(FRAME_BITS)
+        out_number = Signal(FRAME_BITS)
+        with m.If(took):
+            m.d.sync += pending_number.eq(target)
+        with m.If(start):
+            m.d.sync += matching_number.eq(Mux(to_match != 0, pending_number, target))
+        m.d.comb += self.frame.eq(out_number if overlap else target)
+
+        if overlap:
+            # A newer frame's writes go only to the groups the matching of the older one is
+            # through with (those below `group`); a store that would write another blocks
+            # it, and the newer frame is dropped whole: every store stops taking it.
+            for name, store in stores.items():
+                m.d.comb += store.limit.eq(Mux(running & (fresh[name] | store.capture),
+                                               group, groups))
+            m.d.comb += dropped.eq(Cat(*[store.blocked for store in stores.values()]).any())
+            with m.If(dropped):
+                m.d.sync += [armed.eq(0), *[t.eq(0) for t in taken.values()],
+                             *[f.eq(0) for f in fresh.values()]]
+            for name, store in stores.items():
+                m.d.comb += store.abort.eq(dropped & fresh[name])
+            with m.If(start):
+                m.d.sync += [*[b.eq(0) for b in behind.values()],
+                             *[f.eq(0) for f in fresh.values()]]
 
         # --- result banks: two groups of D / V / M ----------------------------------------
         pixel = data.StructLayout({"disparity": d_shape, "match": 1, "multi": 1})
@@ -390,8 +482,6 @@ class Matcher(wiring.Component):
         full = Signal(2)               # bank b holds a matched group not yet sent
 
         # --- stage A: addresses --------------------------------------------------------------
-        running = Signal()             # matching the frame taken
-        group = Signal(range(groups + 1))
         base = Signal(range(groups * width + 1))
         x = Signal(range(width))
         top = Signal(d_shape)          # the largest disparity of this cycle's block
@@ -465,7 +555,7 @@ class Matcher(wiring.Component):
                     m.d.sync += [x.eq(x + 1), top.eq(next_top), column_top.eq(next_top)]
             with m.Else():
                 m.d.sync += top.eq(top - p)
-        with m.If(idle & armed & taken["left"] & taken["center"] & taken["right"]):
+        with m.If(start):
             m.d.sync += [running.eq(1), group.eq(0), base.eq(0), x.eq(0), top.eq(0),
                          column_top.eq(0)]
         with m.If(go & (top < p) & (x == width - 1) & (group == groups - 1)):
@@ -561,8 +651,10 @@ class Matcher(wiring.Component):
                 self.o.payload.first.eq(word_first),
             ]
             with m.If(has_next):
-                m.d.sync += [read_lane.eq(out_lane),
-                             read_first.eq((out_group == 0) & (out_lane == 0) & (out_x == 0))]
+                at_first = (out_group == 0) & (out_lane == 0) & (out_x == 0)
+                m.d.sync += [read_lane.eq(out_lane), read_first.eq(at_first)]
+                with m.If(at_first):
+                    m.d.sync += out_number.eq(matching_number)
                 with m.If(out_x == width - 1):
                     m.d.sync += out_x.eq(0)
                     with m.If(out_lane == lanes - 1):
@@ -574,6 +666,8 @@ class Matcher(wiring.Component):
                     m.d.sync += out_x.eq(out_x + 1)
         m.d.sync += full.eq((full | set_full) & ~clear_full)
         # The frame is done when its last pixel has been taken from `o`.
-        with m.If(~idle & (out_group == groups) & ~read_valid & ~word_valid & advance):
-            m.d.sync += [idle.eq(1), out_group.eq(0)]
+        m.d.comb += finished.eq(~idle & (out_group == groups) & ~read_valid & ~word_valid &
+                                advance)
+        with m.If(finished):
+            m.d.sync += out_group.eq(0)
         return m

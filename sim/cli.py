@@ -23,6 +23,7 @@ _FIELD_HELP = {
     "max_disparity": "largest disparity searched, Dmax",
     "lanes": "rows matched in parallel per polarity (the paper: 8)",
     "parallel_disparities": "disparities matched in parallel",
+    "overlap_frames": "take the next frame while the last is matched (yes or no)",
     "gradient_threshold": "thinning threshold T on the 7-bit gradient magnitude (0-62)",
     "dark_level": "7-bit column-sum level below which Sobel replaces Sobel-Ratio",
     "ratio_scale": "gradient PROM scale: ratio_scale * (max/min - 1)",
@@ -49,6 +50,15 @@ def _parse_int(text):
         return int(text, 10)
     except ValueError:
         raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+
+
+def _parse_bool(text):
+    value = text.strip().lower()
+    if value in ("yes", "true", "on", "1"):
+        return True
+    if value in ("no", "false", "off", "0"):
+        return False
+    raise argparse.ArgumentTypeError(f"not yes or no: {text!r}")
 
 
 def _parse_float(text):
@@ -79,7 +89,7 @@ def _add_config_flags(parser):
     defaults = StereoConfig()
     for f in fields(StereoConfig):
         default = getattr(defaults, f.name)
-        kind = {int: _parse_int, float: _parse_float}.get(f.type)
+        kind = {int: _parse_int, float: _parse_float, bool: _parse_bool}.get(f.type)
         if kind is None:
             kind = _parse_roi if f.name == "roi" else _parse_optional_float
         metavar = "X0,Y0,X1,Y1" if f.name == "roi" else f.name.upper().replace("_", "-")

@@ -64,12 +64,12 @@ def ready_pattern(stalls, seed):
     return (np.random.default_rng(seed + 5).random(1 << 16) >= stalls).astype(np.uint8)
 
 
-def _finisher(dut, sent):
-    """A testbench that ends the run once every camera has sent its frames and ``dut`` is
-    ready again (the last frame taken is through), two cycles later."""
+def _finisher(through, sent):
+    """A testbench that ends the run once every camera has sent its frames and ``through``
+    is high (the last frame taken is through), two cycles later."""
     async def finisher(ctx):
         await ctx.tick()
-        while len(sent) < len(CAMERAS) or not ctx.get(dut.ready):
+        while len(sent) < len(CAMERAS) or not ctx.get(through):
             await ctx.tick()
         await ctx.tick().repeat(2)
     return finisher
@@ -477,7 +477,8 @@ def run_core(config, triplets, *, gaps=0.0, stalls=0.0, seed=0, wait_ready=True,
                                         for port in ("gradient", "edges")}
                  for camera in CAMERAS}}
     simulate(core, *[producer(k, camera) for k, camera in enumerate(CAMERAS)],
-             _finisher(core, sent), background=background, vcd=vcd, traces=traces)
+             _finisher(core.matcher.idle & ~core.post_filter.busy, sent), background=background,
+             vcd=vcd, traces=traces)
 
     frames = []
     for k, (number, raw) in enumerate(pixel_log):
@@ -562,7 +563,7 @@ def run_matcher(config, frames, *, gaps=0.0, stalls=0.0, seed=0, delays=None):
             clock[0] += 1
             ctx.set(dut.o.ready, pattern[clock[0] % len(pattern)])
 
-    simulate(dut, *[producer(k, c) for k, c in enumerate(CAMERAS)], _finisher(dut, sent),
+    simulate(dut, *[producer(k, c) for k, c in enumerate(CAMERAS)], _finisher(dut.idle, sent),
              background=[consumer])
     taken = []
     for number, raw in log:

@@ -22,14 +22,15 @@ from pathlib import Path
 from amaranth.back import rtlil
 
 from ..hdl.core import map_cycles_per_frame
+from ..hdl.matcher import matching_cycles_per_group
 from ..hdl.post_filter import max_cycles_to_done
 from .export import UNITS, make_unit, ports_of, to_verilog
 from .result import InputError
 from .tools import find_tool, reporter, run_step
 
 __all__ = ["DEVICES", "PAPER_FRAMES_PER_SECOND", "PAPER_AND_GATES", "TRANSISTORS_PER_NAND2",
-           "cycles_per_frame", "fpga_tool", "synth_ecp5", "synthesize", "synthesize_asic",
-           "report_text", "asic_report_text"]
+           "cycles_per_frame", "frame_period_cycles", "fpga_tool", "synth_ecp5", "synthesize",
+           "synthesize_asic", "report_text", "asic_report_text"]
 
 #: ``--device`` name → nextpnr-ecp5 flags. CABGA381 is offered by every size (the ULX3S's).
 DEVICES = {
@@ -54,6 +55,23 @@ def cycles_per_frame(config):
     the post filter's worst case to ``done``, and ``Dmax + 1`` cycles of read-out)."""
     readout = config.max_disparity + 1           # PostFilter.readout_cycles
     return map_cycles_per_frame(config) + max_cycles_to_done(config) + readout
+
+
+def frame_period_cycles(config):
+    """Clock cycles between the frames the core takes, at best.
+
+    Without ``overlap_frames`` a frame is taken only when the last one is through:
+    :func:`cycles_per_frame`. With it, the next frame is taken while the last is matched, and
+    the period is the slower of the matcher's pace, ``(H / lanes) · max(S, R)``, and the map's
+    output, ``H · W`` pixels at one a cycle plus the post filter's busy time, during which the
+    output waits: frames arriving faster are dropped whole (tests/test_core.py).
+    """
+    if not config.overlap_frames:
+        return cycles_per_frame(config)
+    groups = config.height // config.lanes
+    pace = groups * max(matching_cycles_per_group(config), config.lanes * config.width)
+    busy = max_cycles_to_done(config) + config.max_disparity + 1
+    return max(pace, config.width * config.height + busy)
 
 
 def fpga_tool(name):
@@ -134,9 +152,10 @@ def synthesize(config, *, device="ecp5-25k", freq_mhz=100.0, unit="core", work_d
     removed afterwards). Fields: ``unit``, ``device``, ``target_mhz``, ``fmax_mhz``,
     ``meets_timing``, ``lut_mapper`` (:func:`synth_ecp5`), the cell counts (``lut4``,
     ``flip_flops``, ``block_rams``, ``multipliers``, ``carry_cells``, ``lut_rams``), nextpnr's
-    ``utilisation`` (used /
-    available per resource), and for the core ``cycles_per_frame``, ``frames_per_second`` (at
-    ``fmax_mhz``) and ``paper_frames_per_second``; and the ``config``.
+    ``utilisation`` (used / available per resource), and for the core ``cycles_per_frame``
+    (one frame's latency), ``frame_period_cycles`` (:func:`frame_period_cycles`),
+    ``frames_per_second`` (one frame a period at ``fmax_mhz``) and
+    ``paper_frames_per_second``; and the ``config``.
     """
     if device not in DEVICES:
         raise InputError(f"unknown device {device!r} (choose from {', '.join(DEVICES)})")
@@ -168,10 +187,11 @@ def synthesize(config, *, device="ecp5-25k", freq_mhz=100.0, unit="core", work_d
         "utilisation": {k: v for k, v in report.get("utilization", {}).items() if v["used"]},
     }
     if unit == "core":
-        cycles = cycles_per_frame(config)
+        period = frame_period_cycles(config)
         result.update({
-            "cycles_per_frame": cycles,
-            "frames_per_second": round(fmax * 1e6 / cycles, 1),
+            "cycles_per_frame": cycles_per_frame(config),
+            "frame_period_cycles": period,
+            "frames_per_second": round(fmax * 1e6 / period, 1),
             "paper_frames_per_second": PAPER_FRAMES_PER_SECOND,
         })
     result["config"] = config.to_dict()
@@ -271,8 +291,11 @@ def report_text(result):
         lines.append(f"  {resource:14s} {use['used']:6d} of {use['available']:6d} "
                      f"({100 * use['used'] / use['available']:.0f} %)")
     if "cycles_per_frame" in result:
-        lines.append(f"  {result['cycles_per_frame']} cycles per frame -> "
-                     f"{result['frames_per_second']:.1f} frames/s at Fmax "
+        overlap = result["frame_period_cycles"] != result["cycles_per_frame"]
+        lines.append(f"  {result['cycles_per_frame']} cycles per frame"
+                     + (f" ({result['frame_period_cycles']} between frames taken, overlapping)"
+                        if overlap else "")
+                     + f" -> {result['frames_per_second']:.1f} frames/s at Fmax "
                      f"(the paper needed {result['paper_frames_per_second']})")
     return lines
 

@@ -185,6 +185,7 @@ def test_sixteen_bit_images(triplet, tmp_path):
     (["--roi", "1,2,3"], "argument --roi: expected X0,Y0,X1,Y1"),
     (["--width", "99"], "--width 99 does not match the images' width 64"),
     (["--backend", "fpga"], "argument --backend: invalid choice: 'fpga'"),
+    (["--overlap-frames", "maybe"], "argument --overlap-frames: not yes or no: 'maybe'"),
 ])
 def test_parameter_out_of_range(triplet, flags, fragment):
     assert_one_line_error(trinocular("run", *triplet, "--max-disparity", "12", *flags), fragment)

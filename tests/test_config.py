@@ -29,6 +29,7 @@ def test_frozen():
     ("lanes", 0, "lanes must be an integer from 1 to 64, not 0"),
     ("lanes", True, "lanes must be an integer from 1 to 64, not True"),
     ("parallel_disparities", 0, "parallel_disparities must be an integer from 1 to 256, not 0"),
+    ("overlap_frames", 1, "overlap_frames must be True or False, not 1"),
     ("gradient_threshold", 63, "gradient_threshold must be an integer from 0 to 62, not 63"),
     ("dark_level", 0, "dark_level must be an integer from 1 to 127, not 0"),
     ("ratio_scale", 0, "ratio_scale must be an integer from 1 to 1024, not 0"),

@@ -7,6 +7,7 @@ from trinocular.hdl.config import StereoConfig
 from trinocular.hdl.core import StereoCore
 from trinocular.sim import model
 from trinocular.sim.drive import run_core
+from trinocular.sim.synth import frame_period_cycles
 
 from conftest import SMALL
 
@@ -82,6 +83,51 @@ def test_free_running_cameras_drop_frames_but_never_mix_them(small_images):
     assert 1 in numbers and len(numbers) < len(triplets)
     for frame in frames:
         assert_frame_equals_model(SMALL, frame, triplets[frame["frame"] - 1])
+
+
+def random_triplets(config, count, seed):
+    rng = np.random.default_rng(seed)
+    return [tuple(rng.integers(0, 256, (config.height, config.width), dtype=np.uint8)
+                  for _ in range(3)) for _ in range(count)]
+
+
+def test_overlapping_frames_take_every_frame_of_free_running_cameras():
+    # 32x24: a row group is matched in S = 216 cycles, faster than its 256 pixels arrive.
+    # With overlap_frames the next frame is taken as the last one's groups are matched; the
+    # cameras leave some idle cycles (10 %), more than the post filter's busy time a frame.
+    config = SMALL.replace(overlap_frames=True)
+    # The cameras' frame time (pixels / (1 - gaps)) is longer than the core's period.
+    assert config.width * config.height / 0.9 > frame_period_cycles(config)
+    triplets = random_triplets(config, 5, seed=21)
+    frames = run_core(config, triplets, wait_ready=False, gaps=0.1, seed=2,
+                      max_cycles=100_000)
+    assert [f["frame"] for f in frames] == [1, 2, 3, 4, 5]
+    for frame, triplet in zip(frames, triplets):
+        assert_frame_equals_model(config, frame, triplet)
+    # The same cameras without overlap: the core takes a frame only when idle, and misses some.
+    plain = run_core(SMALL, triplets, wait_ready=False, gaps=0.1, seed=2, max_cycles=100_000)
+    assert len(plain) < len(frames)
+
+
+@pytest.mark.parametrize("config, gaps", [
+    (SMALL.replace(overlap_frames=True), 0.0),          # output + post filter > the frame time
+    (WIDE.replace(overlap_frames=True), 0.0),           # S = 676 > R = 512: matching is slower
+    (WIDE.replace(overlap_frames=True, parallel_disparities=3), 0.3),
+], ids=["32x24-back-to-back", "64x32-slow-matcher", "64x32-p3-gaps"])
+def test_overlapping_frames_that_cannot_keep_up_are_dropped_whole(config, gaps):
+    # When a newer frame's writes would reach row groups of the older one not yet matched,
+    # it is dropped; every frame reported is still exactly the model's.
+    triplets = random_triplets(config, 5, seed=22)
+    frames = run_core(config, triplets, wait_ready=False, gaps=gaps, seed=3,
+                      max_cycles=300_000)
+    numbers = [f["frame"] for f in frames]
+    assert numbers == sorted(set(numbers)) and numbers[0] == 1 and len(numbers) >= 3
+    for frame in frames:
+        assert_frame_equals_model(config, frame, triplets[frame["frame"] - 1])
+    if gaps == 0.0:
+        # Back to back, the cameras are faster than the core's period: some frames go.
+        assert config.width * config.height < frame_period_cycles(config)
+        assert len(numbers) < len(triplets)
 
 
 def test_cycles_per_frame(three_frames):

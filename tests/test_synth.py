@@ -6,7 +6,7 @@ import pytest
 
 from trinocular.hdl.config import StereoConfig
 from trinocular.hdl.matcher import Matcher
-from trinocular.sim.synth import cycles_per_frame
+from trinocular.sim.synth import cycles_per_frame, frame_period_cycles
 
 from test_cli import assert_one_line_error, trinocular
 
@@ -14,7 +14,8 @@ SMALL_FLAGS = ["--width", "32", "--height", "24", "--max-disparity", "8"]
 FIELDS = ("unit", "device", "target_mhz", "fmax_mhz", "meets_timing", "lut_mapper", "lut4",
           "flip_flops",
           "block_rams", "multipliers", "carry_cells", "lut_rams", "utilisation",
-          "cycles_per_frame", "frames_per_second", "paper_frames_per_second", "config")
+          "cycles_per_frame", "frame_period_cycles", "frames_per_second",
+          "paper_frames_per_second", "config")
 
 
 @pytest.fixture(scope="module")
@@ -44,6 +45,8 @@ def test_frames_per_second_follow_from_fmax_and_the_cycle_count(report):
     result, _, _ = report
     config = StereoConfig(width=32, height=24, max_disparity=8)
     assert result["cycles_per_frame"] == cycles_per_frame(config)
+    # Frames are taken one at a time here: one frame's latency is the period.
+    assert result["frame_period_cycles"] == result["cycles_per_frame"]
     assert result["frames_per_second"] == pytest.approx(
         result["fmax_mhz"] * 1e6 / result["cycles_per_frame"], rel=1e-3)
     assert result["config"]["width"] == 32
@@ -114,3 +117,15 @@ def test_asic_memories_are_listed_apart(asic):
 def test_asic_flags_are_checked():
     assert_one_line_error(trinocular("synth", "--asic", "--device", "ecp5-85k"),
                           "--device and --freq are for the FPGA flow")
+
+
+def test_overlapping_frame_period_is_the_slower_of_matching_and_output():
+    # P = 8 at 256 x 256: 32 groups of S = 2080 cycles outpace neither the cameras nor the map
+    # output (65 536 pixels + the post filter's 204 busy cycles): the matcher sets the pace.
+    keep_up = StereoConfig(parallel_disparities=8, overlap_frames=True)
+    assert frame_period_cycles(keep_up) == 32 * 2080 == 66_560
+    assert frame_period_cycles(keep_up.replace(overlap_frames=False)) == cycles_per_frame(
+        keep_up) > 70_000
+    # P = 16: matching is faster than the output, which sets the pace.
+    fast = keep_up.replace(parallel_disparities=16)
+    assert frame_period_cycles(fast) == 256 * 256 + (96 - 2 + 2 + 11) + 97
