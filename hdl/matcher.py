@@ -97,9 +97,10 @@ class _Store(Elaboratable):
         self.capture = Signal()      # in: take the frame that starts now (its `first` pixel)
         self.abort = Signal()        # in: stop taking the frame being taken
         # With `gated`: writes go only to groups below `limit` (the ones the matcher is
-        # through with); a pixel for another one is not written, the frame is given up and
-        # `blocked` is high.
+        # through with), and a frame's first pixel (group 0) only with `first_ok`; a pixel for
+        # another group is not written, the frame is given up and `blocked` is high.
         self.limit = Signal(range(groups + 1), init=groups)  # in
+        self.first_ok = Signal(init=1)   # in
         self.blocked = Signal()      # out
         self.frame = Signal(FRAME_BITS)  # out: number of the frame this camera is sending
         self.next_frame = Signal(FRAME_BITS, init=1)  # out: frame + 1, from its own register
@@ -174,7 +175,7 @@ class _Store(Elaboratable):
         offered = self.i.valid & Mux(self.i.payload.first, self.capture, capturing)
         taking = Signal()
         if self._gated:
-            allowed = Mux(self.i.payload.first, 0, group_index) < self.limit
+            allowed = Mux(self.i.payload.first, self.first_ok, group_index < self.limit)
             m.d.comb += [taking.eq(offered & allowed), self.blocked.eq(offered & ~allowed)]
         else:
             m.d.comb += taking.eq(offered)
@@ -246,9 +247,11 @@ class Matcher(wiring.Component):
     the one in flight is being matched: each camera's store begins it as that camera ends the
     frame before, and its writes go only to the row groups the matching of the older frame is
     through with; a store that would write another drops the newer frame whole (all three
-    stop taking it), so a frame is never matched against a half-overwritten one. Each of the ``P`` disparities of a cycle reads the left
-    and the right store through a port of its own, and a block RAM has two: synthesis
-    replicates those two stores ``P`` times (at 256 × 256, 8 ECP5 block RAMs per copy).
+    stop taking it), so a frame is never matched against a half-overwritten one.
+
+    Each of the ``P`` disparities of a cycle reads the left and the right store through a port
+    of its own, and a block RAM has two: synthesis replicates those two stores ``P`` times (at
+    256 × 256, 8 ECP5 block RAMs per copy).
 
     **Schedule.** Row group by row group (``lanes`` rows, 2 · ``lanes`` AND3 gates per
     disparity), as soon as all three cameras have delivered the group; within a group, column
@@ -458,17 +461,18 @@ class Matcher(wiring.Component):
 
         if overlap:
             # A newer frame's writes go only to the groups the matching of the older one is
-            # through with (those below `group`); a store that would write another blocks
-            # it, and the newer frame is dropped whole: every store stops taking it.
+            # through with (those below `group`; limits from registers only, for timing); a
+            # store that would write another blocks it, and in the next cycle the newer
+            # frame is dropped whole: every store stops taking it.
             for name, store in stores.items():
-                m.d.comb += store.limit.eq(Mux(running & (fresh[name] | store.capture),
-                                               group, groups))
-            m.d.comb += dropped.eq(Cat(*[store.blocked for store in stores.values()]).any())
+                m.d.comb += [store.limit.eq(Mux(running & fresh[name], group, groups)),
+                             store.first_ok.eq(~running | (group != 0))]
+            m.d.sync += dropped.eq(Cat(*[store.blocked for store in stores.values()]).any())
             with m.If(dropped):
                 m.d.sync += [armed.eq(0), *[t.eq(0) for t in taken.values()],
                              *[f.eq(0) for f in fresh.values()]]
             for name, store in stores.items():
-                m.d.comb += store.abort.eq(dropped & fresh[name])
+                m.d.comb += store.abort.eq(dropped & (fresh[name] | store.capture))
             with m.If(start):
                 m.d.sync += [*[b.eq(0) for b in behind.values()],
                              *[f.eq(0) for f in fresh.values()]]
