@@ -101,7 +101,11 @@ def write_report(results, out):
             f"other every {k['frame_period_cycles']} cycles "
             f"({100 * (k['frame_period_cycles'] / frame - 1):+.1f} % of width × height; one "
             f"frame's latency is {k['cycles_per_frame']}); cameras that send frames faster "
-            "lose some, whole (tests/test_core.py). More than 8 disparities a cycle needs "
+            "lose some, whole. That period is `frame_period_cycles`, the slower of the "
+            "matcher's pace and the map's output plus the post filter's busy time; "
+            "tests/test_core.py shows both sides of it in simulation at 32×24 and 64×32, not "
+            "at 256×256 (the Verilator harness runs one frame), and the Fmax margin is thin "
+            "(nextpnr seed 1). More than 8 disparities a cycle needs "
             "another schedule: each disparity reads the left and right stores through a port "
             f"of its own, so they are replicated P times ({k['block_rams']} block RAMs at "
             "P = 8).",
