@@ -436,10 +436,11 @@ class Matcher(wiring.Component):
                     m.d.sync += [behind[name].eq(~idle), fresh[name].eq(~idle)]
         took = Signal()                # all three have taken the frame: it is in flight
         m.d.comb += took.eq(armed & taken["left"] & taken["center"] & taken["right"])
-        start = Signal()               # matching of the next frame starts
-        m.d.comb += start.eq(~running & ((to_match != 0) | took))
-        finished = Signal()            # the last pixel of a frame has left `o`
         dropped = Signal()             # a frame being taken is given up (overlap_frames)
+        start = Signal()               # matching of the next frame starts
+        # (Not a frame being dropped: one blocked in the cycle the older one's matching ended.)
+        m.d.comb += start.eq(~running & ((to_match != 0) | took) & ~dropped)
+        finished = Signal()            # the last pixel of a frame has left `o`
         gone = Signal()                # ... after all three had taken it
         m.d.comb += gone.eq(dropped & ((to_match != 0) | took))
         m.d.sync += [
