@@ -157,3 +157,15 @@ def test_small_frames_match_the_amaranth_simulator_frame_for_frame(small_images)
         np.testing.assert_array_equal(verilog[key], amaranth[key])
     assert verilog["result"] == amaranth["result"]
     assert verilog["cycles"] == amaranth["cycles"]
+
+
+def test_full_frame_of_the_keep_up_configuration_equals_the_model():
+    # P = 8 with overlapping frames (the configuration docs/fpga.md places at 100 MHz on
+    # ECP5-85k), one 256 x 256 frame with camera gaps and back-pressure, bit-exact.
+    keep_up = StereoConfig(parallel_disparities=8, overlap_frames=True)
+    scene = render_scene(keep_up, SceneSpec(lead_distance_m=15.0, seed=4))
+    images = (scene.left, scene.center, scene.right)
+    reference = api.run(keep_up, *images, backend="numpy")
+    result = api.run(keep_up, *images, backend="verilator", gaps=0.1, stalls=0.2, seed=3)
+    assert_same_maps(result, reference)
+    assert result.found
