@@ -137,7 +137,7 @@ def _export(config, unit, work, say):
         f"{config.lanes} lanes, {config.parallel_disparities} disparities in parallel)")
     component = make_unit(unit, config)
     (work / "core.il").write_text(rtlil.convert(component, name=top, ports=ports_of(component)))
-    (work / "core.v").write_text(to_verilog(make_unit(unit, config), top))
+    (work / "core.v").write_text(to_verilog(component, top))
     say("synthesis takes a few minutes at 256x256; the first yowasp run after installing "
         "also compiles the tool")
     return top
