@@ -1,6 +1,6 @@
 """Each frame's result as a line of text, for the board top's UART."""
 
-from amaranth.hdl import Module, Mux, Signal
+from amaranth.hdl import Array, Module, Mux, Signal
 from amaranth.lib import data, memory, stream, wiring
 from amaranth.lib.wiring import In, Out
 
@@ -112,10 +112,7 @@ class ResultLine(wiring.Component):
         digit = Signal(range(10))
         powers = [10 ** k for k in range(widest)]
         power = Signal(range(powers[-1] + 1))
-        m.d.comb += power.eq(0)
-        for k, p in enumerate(powers):
-            with m.If(place == k):
-                m.d.comb += power.eq(p)
+        m.d.comb += power.eq(Array(powers)[place])
 
         with m.FSM():
             with m.State("IDLE"):
@@ -133,11 +130,8 @@ class ResultLine(wiring.Component):
                 with m.If(fetch.data.end):
                     m.next = "IDLE"
                 with m.Elif(fetch.data.is_number):
-                    m.d.sync += [value.eq(Mux(fetch.data.field == 0, values[0], 0)),
+                    m.d.sync += [value.eq(Array(values)[fetch.data.field]),
                                  place.eq(fetch.data.digits - 1), digit.eq(0)]
-                    for k in range(1, len(FIELDS)):
-                        with m.If(fetch.data.field == k):
-                            m.d.sync += value.eq(values[k])
                     m.next = "DIGIT"
                 with m.Else():
                     m.d.comb += [self.o.valid.eq(1), self.o.payload.eq(fetch.data.char)]
