@@ -52,6 +52,11 @@ class PostFilter(wiring.Component):
     3. the distance-table lookup; ``result`` is updated and ``done`` is high for one cycle;
     4. *read out*, ``H[0 … Dmax]`` leave on ``histogram`` and are cleared, one per cycle.
 
+    After reset the bins are cleared first, in case a reset came while a frame was being
+    counted: ``clearing`` is high for ``Dmax + 1`` cycles, and no pixel may arrive meanwhile
+    (in the stereo core none can: a map's first pixel leaves the matcher a row group and the
+    feature extractors' latency, more than ``Dmax + 1 < W / 2`` cycles, after a frame starts).
+
     ``busy`` is high from the frame's last pixel to the end of the read-out; a frame must not
     start arriving before it falls (the stereo core holds the matcher meanwhile).
 
@@ -73,6 +78,8 @@ class PostFilter(wiring.Component):
         The last frame's ``H[0 … Dmax]``, after ``done``.
     busy : Out(1)
         Between a frame's last pixel and the end of its read-out.
+    clearing : Out(1)
+        The bins are being cleared after reset.
 
     Raises
     ------
@@ -88,6 +95,7 @@ class PostFilter(wiring.Component):
             "done": Out(1),
             "histogram": Out(stream.Signature(histogram_layout(config), always_ready=True)),
             "busy": Out(1),
+            "clearing": Out(1),
         })
 
     @property
@@ -204,6 +212,15 @@ class PostFilter(wiring.Component):
         with m.If(bin_out):
             m.d.sync += self.histogram.payload.count.eq(scan_add.data)
         with m.FSM():
+            with m.State("CLEAR"):
+                # After a reset the bins may hold part of a frame (memories keep their
+                # contents): they are cleared first, one a cycle.
+                m.d.comb += [self.clearing.eq(1),
+                             write.addr.eq(readout), write.data.eq(0), write.en.eq(1)]
+                m.d.sync += readout.eq(readout + 1)
+                with m.If(readout == dmax):
+                    m.next = "COUNT"
+
             with m.State("COUNT"):
                 m.d.comb += [write.addr.eq(b_d), write.data.eq(b_count + 1),
                              write.en.eq(b_counted)]

@@ -586,6 +586,7 @@ def run_post_filter(config, disparities):
     last_pixel = []
 
     async def producer(ctx):
+        await ctx.tick().until(~dut.clearing)
         for d_map in disparities:
             flat = np.asarray(d_map).ravel().astype(np.int64)
             raw = ((np.maximum(flat, 0) << layout["disparity"].offset) |
