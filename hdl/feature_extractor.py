@@ -43,6 +43,15 @@ class FeatureExtractor(wiring.Component):
         The gradient of every pixel, for inspection, in raster order like ``o``.
     edges : Out(raster stream of :data:`~trinocular.hdl.raster.EDGE_LAYOUT`)
         The thinned edges of every pixel, for inspection, in raster order like ``o``.
+    short : Out(1)
+        A frame was cut short: a ``first`` came before its ``width · height`` pixels (high in
+        the cycle of that ``first``). The units go on with the new frame; the pixels of the
+        short one already taken still leave ``o``, then the new frame's ``first``.
+    stray : Out(1)
+        Pixels outside any frame: the first pixel after a frame's last one (or after reset)
+        that is not a ``first``; high once per run of such pixels, which the units ignore.
+        When it comes within :attr:`latency` cycles of a frame's last pixel (a frame longer
+        than ``width · height``), it is high before that frame's last output leaves ``o``.
 
     The latency of ``o`` is :attr:`latency` = ``3 · width + 6`` pixels (three rows and six
     pixels) plus :attr:`pipeline_cycles` = 5 clock cycles: pixel ``n`` of a frame leaves
@@ -66,6 +75,8 @@ class FeatureExtractor(wiring.Component):
             "o": Out(raster_signature(input_layout(EDGE_LAYOUT))),
             "gradient": Out(raster_signature(input_layout(signed(GRADIENT_BITS)))),
             "edges": Out(raster_signature(input_layout(EDGE_LAYOUT))),
+            "short": Out(1),
+            "stray": Out(1),
         })
 
     @property
@@ -119,8 +130,16 @@ class FeatureExtractor(wiring.Component):
             step.eq(self.i.valid | self_step),
             last.eq(self.i.valid & receiving & (position == frame - 1)),
         ]
+        # A frame is checked as it comes: cut short by a `first`, or followed by stray pixels.
+        strayed = Signal()  # the stray pixels after the last frame have been reported
+        m.d.comb += [
+            self.short.eq(first & receiving),
+            self.stray.eq(self.i.valid & ~self.i.payload.first & ~receiving & ~strayed),
+        ]
+        with m.If(self.stray):
+            m.d.sync += strayed.eq(1)
         with m.If(first):
-            m.d.sync += [receiving.eq(1), position.eq(1)]
+            m.d.sync += [receiving.eq(1), position.eq(1), strayed.eq(0)]
         with m.Elif(self.i.valid & receiving):
             m.d.sync += position.eq(position + 1)
             with m.If(last):

@@ -6,7 +6,7 @@ import pytest
 from trinocular.hdl.config import StereoConfig
 from trinocular.hdl.feature_extractor import FeatureExtractor
 from trinocular.sim import model
-from trinocular.sim.drive import raster, run_feature_extractors, simulate
+from trinocular.sim.drive import feature_frame, raster, run_feature_extractors, simulate
 
 from conftest import SMALL
 
@@ -77,6 +77,43 @@ def test_latency_properties_give_the_output_cycle():
 
     simulate(dut, testbench)
     assert cycles == [n + dut.latency + dut.pipeline_cycles for n in range(pixels)]
+
+
+@pytest.mark.parametrize("cut", [10, 500], ids=["cut-at-10", "cut-at-500"])
+def test_short_frames_and_stray_pixels_are_flagged_and_the_next_frame_is_exact(cut):
+    # A frame cut short, a whole frame, then five stray pixels: `short` once (at the whole
+    # frame's `first`), `stray` once (at the first stray pixel), and the whole frame's
+    # segments exactly the model's, after the `first` that begins them.
+    dut = FeatureExtractor(SMALL)
+    rng = np.random.default_rng(8)
+    cut_image, image = (rng.integers(0, 256, (SMALL.height, SMALL.width)) for _ in range(2))
+    layout = dut.i.payload.shape()
+    sent = raster(cut_image, layout)[:cut] + raster(image, layout) + [7] * 5
+    short, stray, out = [], [], []
+
+    async def testbench(ctx):
+        for cycle in range(len(sent) + dut.latency + dut.pipeline_cycles):
+            ctx.set(dut.i.valid, cycle < len(sent))
+            ctx.set(dut.i.payload.as_value(), sent[cycle] if cycle < len(sent) else 0)
+            if ctx.get(dut.short):
+                short.append(cycle)
+            if ctx.get(dut.stray):
+                stray.append(cycle)
+            if ctx.get(dut.o.valid):
+                out.append(ctx.get(dut.o.payload.as_value()))
+            await ctx.tick()
+
+    simulate(dut, testbench)
+    pixels = SMALL.width * SMALL.height
+    assert short == [cut] and stray == [cut + pixels]
+    first = dut.o.payload.shape()["first"].offset
+    starts = [k for k, raw in enumerate(out) if raw >> first & 1]
+    whole = out[starts[-1]:]
+    assert len(whole) == pixels
+    maps, _ = feature_frame({"o": whole}, SMALL)
+    ref = model.features(image, SMALL)
+    for k, polarity in enumerate(("pos", "neg")):
+        np.testing.assert_array_equal(maps["segments"][k], ref[f"segments_{polarity}"])
 
 
 def test_latency_is_three_rows_and_six_pixels():
