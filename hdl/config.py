@@ -49,6 +49,12 @@ class StereoConfig:
         its last row groups are still being matched (default False: only when idle). With a
         matcher that keeps pace with the cameras this takes every frame of free-running
         cameras; a new frame whose writes would reach rows not yet matched is dropped whole.
+    max_camera_skew : int
+        Most clock cycles between the first and the last of the three cameras' start of a
+        frame (their ``first`` pixels, as they reach the matcher; default 256). Cameras
+        further apart, or a camera that misses a frame, are out of step: the frame is not
+        taken and the core flags it (:class:`~trinocular.hdl.core.StereoCore`). From 0 to
+        65535.
     gradient_threshold : int
         Thinning threshold ``T`` on the 7-bit gradient magnitude (§4.2 condition 1): an edge
         needs ``|g| > T``. From 0 to 62.
@@ -97,6 +103,7 @@ class StereoConfig:
     lanes: int = 8
     parallel_disparities: int = 1
     overlap_frames: bool = False
+    max_camera_skew: int = 256
     gradient_threshold: int = 6
     dark_level: int = 8
     ratio_scale: int = 32
@@ -117,6 +124,7 @@ class StereoConfig:
         _check_int("parallel_disparities", self.parallel_disparities, 1, 256)
         if not isinstance(self.overlap_frames, bool):
             raise TypeError(f"overlap_frames must be True or False, not {self.overlap_frames!r}")
+        _check_int("max_camera_skew", self.max_camera_skew, 0, 65535)
         _check_int("gradient_threshold", self.gradient_threshold, 0, 62)
         _check_int("dark_level", self.dark_level, 1, 127)
         _check_int("ratio_scale", self.ratio_scale, 1, 1024)

@@ -10,8 +10,11 @@ from .raster import EDGE_LAYOUT, input_layout, raster_signature
 __all__ = ["Matcher", "match_layout", "column_disparities", "matching_cycles_per_group",
            "cycles_per_frame"]
 
-#: Frame numbers wrap at this many bits; cameras may be at most half of it apart.
+#: Frame numbers wrap at this many bits.
 FRAME_BITS = 8
+
+#: One flag per camera.
+CAMERA_FLAGS = data.StructLayout({"left": 1, "center": 1, "right": 1})
 
 
 def match_layout(config):
@@ -83,6 +86,11 @@ class _Store(Elaboratable):
     pixel ``x`` writes column ``x − 1``, and the last column of a row is written in the cycle
     after the row's last pixel, when the port is free (the next pixel, if any, is in column 0
     and writes nothing).
+
+    A frame being captured is *spoilt* if a ``first`` cuts it short, or if the camera sends
+    stray pixels (``stray``) before its last pixel is in: ``spoilt`` is high for that cycle.
+    A frame cut short counts as delivered whole (its missing groups hold whatever an older
+    frame left there), so that the matching of a frame taken always ends.
     """
 
     def __init__(self, config, widen, read_ports, gated=False):
@@ -102,9 +110,8 @@ class _Store(Elaboratable):
         self.limit = Signal(range(groups + 1), init=groups)  # in
         self.first_ok = Signal(init=1)   # in
         self.blocked = Signal()      # out
-        self.frame = Signal(FRAME_BITS)  # out: number of the frame this camera is sending
-        self.next_frame = Signal(FRAME_BITS, init=1)  # out: frame + 1, from its own register
-        self.frame_after = Signal(FRAME_BITS)  # out: `frame` after this cycle
+        self.stray = Signal()        # in: the camera sent a pixel outside any frame
+        self.spoilt = Signal()       # out: the frame being captured is cut short or too long
         self.groups = Signal(range(groups + 1))  # out: complete groups of the captured frame
         # One memory per lane (row of the group), all addressed alike: each is a whole block
         # RAM of 2-bit words at 256 × 256 (8192 × 2), so none needs an output multiplexer.
@@ -151,17 +158,20 @@ class _Store(Elaboratable):
             m.d.sync += stale.eq(stale - 1)
         with m.If(group_written & (stale == 0)):
             m.d.sync += self.groups.eq(self.groups + 1)
+        groups = c.height // lanes
+        group_index = Signal(range(groups + 1))  # of the next pixel
         starting = self.i.valid & self.i.payload.first
-        m.d.comb += self.frame_after.eq(Mux(starting, self.next_frame, self.frame))
-        group_index = Signal(range(c.height // lanes + 1))  # of the next pixel
+        incomplete = capturing & (group_index != groups)
+        m.d.comb += self.spoilt.eq(incomplete & (starting | self.stray))
         with m.If(self.i.valid):
             with m.If(self.i.payload.first):
-                m.d.sync += [self.frame.eq(self.next_frame),
-                             self.next_frame.eq(self.next_frame + 1),
-                             x.eq(1), lane.eq(0), base.eq(0), group_index.eq(0),
+                m.d.sync += [x.eq(1), lane.eq(0), base.eq(0), group_index.eq(0),
                              capturing.eq(self.capture)]
                 with m.If(self.capture):
                     m.d.sync += [self.groups.eq(0), stale.eq(2)]
+                with m.Elif(incomplete):
+                    # Cut short: the rest of the frame will not come.
+                    m.d.sync += [self.groups.eq(groups), stale.eq(2)]
             with m.Elif(x == width - 1):
                 m.d.sync += [x.eq(0), lane.eq(Mux(lane == lanes - 1, 0, lane + 1))]
                 with m.If(lane == lanes - 1):
@@ -241,13 +251,22 @@ class Matcher(wiring.Component):
     **Storage.** Each camera's segment stream is written into a frame store of
     ``H/lanes × W`` words of ``lanes`` rows × 2 polarities (the centre's widened on the way in),
     ``2 · W · H`` bits per camera. A frame is taken only whole, and only when the matcher is
-    idle (``ready``): the cameras number their frames, and all three take the same number, the
-    first that none of them has started, so frames are never mixed even if the cameras are
-    out of step by part of a frame. With ``overlap_frames`` the next frame is taken as soon as
-    the one in flight is being matched: each camera's store begins it as that camera ends the
-    frame before, and its writes go only to the row groups the matching of the older frame is
-    through with; a store that would write another drops the newer frame whole (all three
-    stop taking it), so a frame is never matched against a half-overwritten one.
+    idle (``ready``): the next frame to start, on all three cameras. A frame starts with the
+    first camera's ``first`` and the other two must follow within ``max_camera_skew`` cycles;
+    if one does not (it is late, or lost the frame), or one starts twice meanwhile, the
+    cameras are out of step (``skew``) and that frame is not taken, so frames are never
+    mixed. Frames are numbered by these starts. With ``overlap_frames`` the next frame is
+    taken as soon as the one in flight is being matched: each camera's store begins it as
+    that camera ends the frame before, and its writes go only to the row groups the matching
+    of the older frame is through with; a store that would write another drops the newer
+    frame whole (all three stop taking it), so a frame is never matched against a
+    half-overwritten one.
+
+    **Faults.** A camera that cuts a frame short (its next ``first`` comes early) or sends
+    pixels after its end (``stray`` while the frame's last pixel is still to come) spoils
+    it. A spoilt frame still being taken is given up; one already taken is matched to the
+    end (the missing rows are whatever an older frame left) and leaves ``o`` whole, with
+    ``fault`` high, so that the map stream always holds whole frames.
 
     Each of the ``P`` disparities of a cycle reads the left and the right store through a port
     of its own, and a block RAM has two: synthesis replicates those two stores ``P`` times (at
@@ -284,9 +303,8 @@ class Matcher(wiring.Component):
         The matcher will take the next frame that starts (it is idle, or with
         ``overlap_frames`` the frame in flight is being matched).
     frame : Out(8)
-        Number of the frame taken (or about to be); with ``overlap_frames``, of the frame whose
-        map is on ``o`` (or was last). The cameras' frames count from 1 after reset, modulo
-        256.
+        Number of the frame taken (or being taken); with ``overlap_frames``, of the frame whose
+        map is on ``o`` (or was last). Frame starts count from 1 after reset, modulo 256.
     busy : Out(1)
         A cycle of matching: the AND gates evaluate ``lanes`` rows at ``P`` disparities.
     hold : In(1)
@@ -294,6 +312,15 @@ class Matcher(wiring.Component):
         with ``overlap_frames``.
     idle : Out(1)
         No frame is in flight: every frame taken has left ``o`` completely.
+    stray : In(:data:`CAMERA_FLAGS`)
+        A camera sent pixels outside any frame
+        (:attr:`~trinocular.hdl.feature_extractor.FeatureExtractor.stray`).
+    fault : Out(1)
+        The frame whose pixels are on ``o`` is spoilt (final by its last pixel).
+    skew : Out(1)
+        The cameras are out of step: a frame started on some but not all three (one cycle).
+    new_frame : Out(1)
+        A frame starts on the cameras (the first of its three ``first`` pixels).
 
     Raises
     ------
@@ -314,6 +341,10 @@ class Matcher(wiring.Component):
             "busy": Out(1),
             "hold": In(1),
             "idle": Out(1),
+            "stray": In(CAMERA_FLAGS),
+            "fault": Out(1),
+            "skew": Out(1),
+            "new_frame": Out(1),
         })
 
     @property
@@ -372,28 +403,58 @@ class Matcher(wiring.Component):
             m.d.comb += [
                 store.i.valid.eq(getattr(self, name).valid),
                 store.i.payload.eq(getattr(self, name).payload),
+                store.stray.eq(self.stray[name]),
             ]
 
-        # --- taking a frame: all three cameras take frame number `target` -----------------
+        # --- taking a frame: all three cameras take the frame numbered `target` ------------
         overlap = c.overlap_frames
         in_flight = Signal(range(3))   # frames taken whose map has not left completely
         to_match = Signal(range(3))    # frames taken whose matching has not started
         idle = Signal()                # no frame taken, or the last one has left completely
         m.d.comb += [idle.eq(in_flight == 0), self.idle.eq(idle)]
-        armed = Signal()               # `target` is set; the cameras take it when it starts
-        target = Signal(FRAME_BITS)
+        armed = Signal()               # the next frame that starts is taken
+        dropped = Signal()             # a frame being taken is given up (overlap_frames)
+        taking = Signal()              # ... or the matcher is ready
+        target = Signal(FRAME_BITS)    # number of the frame being taken (or last taken)
         taken = {name: Signal(name=f"taken_{name}") for name in stores}
+        took = Signal()                # all three have taken the frame: it is in flight
+        m.d.comb += took.eq(armed & taken["left"] & taken["center"] & taken["right"])
+        ports = [getattr(self, name) for name in stores]
 
-        def ahead(a, b):  # frame number a is b or later (numbers wrap)
-            return (a - b)[FRAME_BITS - 1] == 0
-
-        # `upcoming` is the number of the first frame that no camera has started: the newest
-        # camera's frame + 1, registered from the counters' next values so that it is exact
-        # in every cycle (and the comparisons are off the path to the stores' write enables).
-        upcoming = Signal(FRAME_BITS, init=1)
-        fl, fc, fr = (stores[n].frame_after for n in ("left", "center", "right"))
-        newest = Mux(ahead(fl, fc), Mux(ahead(fl, fr), fl, fr), Mux(ahead(fc, fr), fc, fr))
-        m.d.sync += upcoming.eq(newest + 1)
+        # --- frame starts: the three cameras' `first`s, gathered -----------------------------
+        # A frame starts with the first camera's `first`; the other two must start theirs
+        # within `max_camera_skew` cycles. If one does not (it is late, or has lost a frame),
+        # or a camera starts twice first (its frame was shorter than that), the cameras are out
+        # of step: `skew` is high, and a frame being taken is given up. Frames are numbered by
+        # these starts, so a camera that misses one never shifts the others' numbering.
+        max_skew = c.max_camera_skew
+        firsts = Signal(3)             # the cameras that start a frame in this cycle
+        m.d.comb += firsts.eq(Cat(*[port.valid & port.payload.first for port in ports]))
+        gathering = Signal()           # a frame has started on some cameras, not yet all
+        members = Signal(3)            # ... on these
+        window = Signal(range(max_skew + 1))   # cycles left for the others to start in
+        for_take = Signal()            # the frame gathering is the one being taken
+        number = Signal(FRAME_BITS)    # of the newest frame started (from 1)
+        again = Signal()               # a camera starts again while gathering
+        opens = Signal()               # a new frame starts
+        joined = Signal(3)
+        expired = Signal()
+        m.d.comb += [
+            again.eq(gathering & (firsts & members).any()),
+            opens.eq(firsts.any() & (~gathering | again)),
+            joined.eq(Mux(opens, firsts, members | firsts)),
+            expired.eq(gathering & ~opens & (window == 0)),
+            self.skew.eq(again | expired),
+            self.new_frame.eq(opens),
+        ]
+        with m.If(opens):
+            m.d.sync += [number.eq(number + 1), window.eq(max_skew), for_take.eq(taking)]
+            with m.If(taking):
+                m.d.sync += target.eq(number + 1)
+        with m.Elif(window != 0):
+            m.d.sync += window.eq(window - 1)
+        m.d.sync += [gathering.eq((opens | gathering) & ~joined.all() & ~expired),
+                     members.eq(joined)]
 
         running = Signal()             # matching the frame taken
         group = Signal(range(groups + 1))
@@ -417,26 +478,44 @@ class Matcher(wiring.Component):
                                               (~running | ~newer)))
         else:
             m.d.comb += self.ready.eq(idle & ~self.hold)
-        # The frame to take: once armed, `target`; in the cycle of arming already the same
-        # number, so that a camera starting a frame in that very cycle takes it.
-        wanted = Signal(FRAME_BITS)
-        m.d.comb += wanted.eq(Mux(armed, target, upcoming))
-        taking = Signal()
-        m.d.comb += taking.eq(armed | self.ready)
+        # The frame to take: the next one that starts once the matcher is ready (or the one
+        # starting in that very cycle); each camera's store captures it from its `first`.
         with m.If(self.ready & ~armed):
-            m.d.sync += [target.eq(upcoming), armed.eq(1)]
-        for name, store in stores.items():
-            port = getattr(self, name)
-            starts = (port.valid & port.payload.first & taking & ~taken[name] &
-                      (store.next_frame == wanted))
-            m.d.comb += store.capture.eq(starts)
-            with m.If(starts):
+            m.d.sync += armed.eq(1)
+        given_up = Signal()
+        # Not in the cycle all three have taken a frame (a camera starting again then begins
+        # another), nor with overlap_frames in the cycle a frame is given up.
+        m.d.comb += taking.eq((armed | self.ready) & ~took & ~(given_up if overlap else 0))
+        in_take = Signal()             # a `first` in this cycle belongs to the frame taken
+        m.d.comb += in_take.eq(Mux(opens, taking, gathering & for_take & ~given_up))
+        for k, (name, store) in enumerate(stores.items()):
+            m.d.comb += store.capture.eq(firsts[k] & in_take)
+            with m.If(store.capture):
                 m.d.sync += taken[name].eq(1)
                 if overlap:
                     m.d.sync += [behind[name].eq(~idle), fresh[name].eq(~idle)]
-        took = Signal()                # all three have taken the frame: it is in flight
-        m.d.comb += took.eq(armed & taken["left"] & taken["center"] & taken["right"])
-        dropped = Signal()             # a frame being taken is given up (overlap_frames)
+        # A frame being taken is given up when the cameras are out of step, or when one of
+        # them cuts it short (or runs it long) before the others have begun it.
+        m.d.comb += given_up.eq((self.skew & for_take) |
+                                Cat(*[store.spoilt & taken[name] & ~took
+                                      for name, store in stores.items()]).any())
+        # A store's frame spoilt after all three took it: the newest frame in flight.
+        late_spoilt = Signal()
+        m.d.comb += late_spoilt.eq(Cat(*[store.spoilt & ~(taken[name] & ~took)
+                                         for name, store in stores.items()]).any())
+        with m.If(given_up):
+            m.d.sync += [t.eq(0) for t in taken.values()]
+            with m.If(~opens):
+                m.d.sync += for_take.eq(0)
+            if overlap:
+                m.d.sync += [armed.eq(0), *[f.eq(0) for f in fresh.values()]]
+        for name, store in stores.items():
+            with m.If(given_up & store.capture):
+                m.d.sync += taken[name].eq(1)  # it begins the next frame, which is taken
+            abort = given_up & taken[name] & ~store.capture
+            if overlap:
+                abort |= dropped & (fresh[name] | store.capture)
+            m.d.comb += store.abort.eq(abort)
         start = Signal()               # matching of the next frame starts
         # (Not a frame being dropped: one blocked in the cycle the older one's matching ended.)
         m.d.comb += start.eq(~running & ((to_match != 0) | took) & ~dropped)
@@ -460,6 +539,18 @@ class Matcher(wiring.Component):
             m.d.sync += matching_number.eq(Mux(to_match != 0, pending_number, target))
         m.d.comb += self.frame.eq(out_number if overlap else target)
 
+        # Which frames in flight are spoilt, oldest first (the one on `o` is the oldest).
+        spoilt = [Signal(name=f"spoilt_{k}") for k in range(2)]
+        newest = Signal(range(2))      # index of the newest frame in flight after `took`
+        m.d.comb += newest.eq(Mux(took, in_flight, in_flight - 1))
+        updated = [Mux(took & (in_flight == k), 0, flag) | (late_spoilt & (newest == k))
+                   for k, flag in enumerate(spoilt)]
+        with m.If(finished):
+            m.d.sync += [spoilt[0].eq(updated[1]), spoilt[1].eq(0)]
+        with m.Else():
+            m.d.sync += [flag.eq(value) for flag, value in zip(spoilt, updated)]
+        m.d.comb += self.fault.eq(spoilt[0])
+
         if overlap:
             # A newer frame's writes go only to the groups the matching of the older one is
             # through with (those below `group`; limits from registers only, for timing); a
@@ -470,10 +561,8 @@ class Matcher(wiring.Component):
                              store.first_ok.eq(~running | (group != 0))]
             m.d.sync += dropped.eq(Cat(*[store.blocked for store in stores.values()]).any())
             with m.If(dropped):
-                m.d.sync += [armed.eq(0), *[t.eq(0) for t in taken.values()],
+                m.d.sync += [armed.eq(0), for_take.eq(0), *[t.eq(0) for t in taken.values()],
                              *[f.eq(0) for f in fresh.values()]]
-            for name, store in stores.items():
-                m.d.comb += store.abort.eq(dropped & (fresh[name] | store.capture))
             with m.If(start):
                 m.d.sync += [*[b.eq(0) for b in behind.values()],
                              *[f.eq(0) for f in fresh.values()]]

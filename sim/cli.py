@@ -24,6 +24,7 @@ _FIELD_HELP = {
     "lanes": "rows matched in parallel per polarity (the paper: 8)",
     "parallel_disparities": "disparities matched in parallel",
     "overlap_frames": "take the next frame while the last is matched (yes or no)",
+    "max_camera_skew": "most cycles between the cameras' frame starts (0-65535)",
     "gradient_threshold": "thinning threshold T on the 7-bit gradient magnitude (0-62)",
     "dark_level": "7-bit column-sum level below which Sobel replaces Sobel-Ratio",
     "ratio_scale": "gradient PROM scale: ratio_scale * (max/min - 1)",
