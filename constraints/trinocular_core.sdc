@@ -22,8 +22,9 @@ set core_inputs [get_ports {left__valid left__payload[*] center__valid center__p
 set_input_delay -clock clk -max [expr {$io_budget * $period}] $core_inputs
 set_input_delay -clock clk -min 0.0 $core_inputs
 
-# Outputs: the D / V / M map stream, the histogram stream, the result and its strobes.
+# Outputs: the D / V / M map stream, the histogram stream, the result and its strobes, the
+# last good result and the error pulses.
 set core_outputs [get_ports {o__valid o__payload[*] histogram__valid histogram__payload[*] \
-                             result[*] done ready frame[*]}]
+                             result[*] done fault latest[*] errors[*] ready frame[*]}]
 set_output_delay -clock clk -max [expr {$io_budget * $period}] $core_outputs
 set_output_delay -clock clk -min 0.0 $core_outputs

@@ -1,20 +1,34 @@
 """The stereo core: three feature extractors, the matcher and the post filter (figure 1)."""
 
-from amaranth.hdl import Module, Signal
-from amaranth.lib import stream, wiring
+from amaranth.hdl import Module, Mux, Signal
+from amaranth.lib import data, stream, wiring
 from amaranth.lib.wiring import In, Out
 
 from .config import require_config
 from .feature_extractor import FeatureExtractor
-from .matcher import FRAME_BITS, Matcher, match_layout
+from .matcher import CAMERA_FLAGS, FRAME_BITS, Matcher, match_layout
 from .matcher import cycles_per_frame as matcher_cycles_per_frame
 from .post_filter import PostFilter, histogram_layout, result_layout
 from .raster import input_layout, raster_signature
 
-__all__ = ["StereoCore", "CAMERAS", "map_cycles_per_frame"]
+__all__ = ["StereoCore", "CAMERAS", "ERROR_LAYOUT", "latest_layout", "map_cycles_per_frame"]
 
 #: The three cameras, left to right as seen from behind the car.
 CAMERAS = ("left", "center", "right")
+
+#: The core's error pulses (:attr:`StereoCore.errors`), one flag per camera where it applies.
+ERROR_LAYOUT = data.StructLayout({"short": CAMERA_FLAGS, "stray": CAMERA_FLAGS, "skew": 1})
+
+
+def latest_layout(config):
+    """:attr:`StereoCore.latest`: the last good distance and how many frames old it is."""
+    return data.StructLayout({
+        "valid": 1,
+        "nearest_disparity": range(config.max_disparity + 1),
+        "distance_cm": result_layout(config)["distance_cm"].shape,
+        "frame": FRAME_BITS,
+        "age": FRAME_BITS,
+    })
 
 
 def map_cycles_per_frame(config):
@@ -45,6 +59,28 @@ class StereoCore(wiring.Component):
     and its map waits on ``o`` while the post filter finishes the last one; frames the matcher
     cannot keep up with are dropped whole (:class:`~trinocular.hdl.matcher.Matcher`).
 
+    **Faults** (each is simulated against the model in ``tests/test_faults.py``):
+
+    - *A frame cut short* (a camera's ``first`` before its ``width · height`` pixels: a
+      glitch, a camera reset) and *a frame too long* (pixels after its last one, within
+      the feature extractors' latency of it): ``errors.short`` / ``errors.stray`` of that
+      camera pulse. If the core had taken the frame, its map still leaves ``o`` whole and
+      ``done`` comes with ``fault`` high and a zero ``result`` (no distance); the next whole
+      frame the core takes is processed as if nothing had happened. A frame cut so short
+      that its ``first`` never leaves the feature extractor counts as a missing frame.
+      (A cut is known only when the camera's next frame starts, so ``done`` comes then.)
+    - *Stray pixels* long after a frame (or after reset, the rest of a frame under way):
+      ``errors.stray`` pulses once; they are ignored and spoil nothing.
+    - *Cameras out of step* (a camera's frame starts more than ``max_camera_skew`` cycles
+      after the first camera's, or is missing): ``errors.skew`` pulses and the frame is not
+      taken; frames are numbered by their starts, so the frames after it keep their numbers.
+    - *Back-pressure* on ``o``: the map waits, nothing is lost or repeated.
+    - *Reset* at any time: frames in flight are lost (no ``done``); the rest of a frame under
+      way is stray; the next frame that starts after it is taken and is exact.
+    - ``latest`` holds the last good distance (``found`` and no ``fault``) with the number of
+      its frame and ``age``, the frames the cameras have started since (saturating at 255),
+      so that a consumer can tell a stale distance from a fresh one.
+
     Parameters
     ----------
     config : StereoConfig
@@ -59,9 +95,17 @@ class StereoCore(wiring.Component):
     histogram : Out(always-ready stream of :func:`~trinocular.hdl.post_filter.histogram_layout`)
         ``H[0 … Dmax]`` of each frame taken, after ``done``.
     result : Out(:func:`~trinocular.hdl.post_filter.result_layout`)
-        Nearest disparity, found flag, peak count and distance (cm) of the last frame taken.
+        Nearest disparity, found flag, peak count and distance (cm) of the last frame taken
+        (all zero if it was spoilt).
     done : Out(1)
         ``result`` has just been updated.
+    fault : Out(1)
+        The frame of ``result`` was spoilt: a camera cut it short or sent it too long.
+    latest : Out(:func:`latest_layout`)
+        ``valid``, ``nearest_disparity``, ``distance_cm`` and ``frame`` of the last good
+        result, and ``age``: frames started since that frame.
+    errors : Out(:data:`ERROR_LAYOUT`)
+        One-cycle pulses: ``short`` and ``stray`` per camera, ``skew``.
     ready : Out(1)
         The core will take the next frame that starts.
     frame : Out(8)
@@ -88,6 +132,9 @@ class StereoCore(wiring.Component):
             "histogram": Out(stream.Signature(histogram_layout(config), always_ready=True)),
             "result": Out(result_layout(config)),
             "done": Out(1),
+            "fault": Out(1),
+            "latest": Out(latest_layout(config)),
+            "errors": Out(ERROR_LAYOUT),
             "ready": Out(1),
             "frame": Out(FRAME_BITS),
         })
@@ -135,7 +182,6 @@ class StereoCore(wiring.Component):
             matcher.o.ready.eq(self.o.ready & ~held),
             self.histogram.payload.eq(post.histogram.payload),
             self.histogram.valid.eq(post.histogram.valid),
-            self.result.eq(post.result),
             self.done.eq(post.done),
             self.ready.eq(matcher.ready),
             self.frame.eq(matcher.frame),
@@ -144,6 +190,10 @@ class StereoCore(wiring.Component):
             m.submodules[f"{camera}_features"] = extractor
             wiring.connect(m, wiring.flipped(getattr(self, camera)), extractor.i)
             wiring.connect(m, extractor.o, getattr(matcher, camera))
+            m.d.comb += [matcher.stray[camera].eq(extractor.stray),
+                         self.errors.short[camera].eq(extractor.short),
+                         self.errors.stray[camera].eq(extractor.stray)]
+        m.d.comb += self.errors.skew.eq(matcher.skew)
         m.submodules.matcher = matcher
         m.submodules.post_filter = post
         m.d.comb += [
@@ -152,4 +202,35 @@ class StereoCore(wiring.Component):
             post.i.payload.eq(matcher.o.payload),
             matcher.hold.eq(post.busy),
         ]
+
+        # The fault and number of the frame on `o` (at its last pixel, of the frame the post
+        # filter reports at `done`: the next frame's first pixel leaves only after it).
+        map_fault = Signal()
+        map_number = Signal(FRAME_BITS)
+        with m.If(post.i.valid):
+            m.d.sync += map_fault.eq(matcher.fault)
+            with m.If(matcher.o.payload.first):
+                m.d.sync += map_number.eq(matcher.frame)
+        # A spoilt frame reports nothing: its result reads as zeros (not found).
+        reported_fault = Signal()
+        with m.If(post.done):
+            m.d.sync += reported_fault.eq(map_fault)
+        fault = Mux(post.done, map_fault, reported_fault)
+        m.d.comb += [self.fault.eq(fault), self.result.eq(Mux(fault, 0, post.result))]
+
+        # The last good distance, and the frames the cameras have started since its frame.
+        started = Signal(FRAME_BITS)   # frames the cameras have started (as the matcher counts)
+        with m.If(matcher.new_frame):
+            m.d.sync += started.eq(started + 1)
+        latest = self.latest
+        with m.If(post.done & post.result.found & ~map_fault):
+            m.d.sync += [
+                latest.valid.eq(1),
+                latest.nearest_disparity.eq(post.result.nearest_disparity),
+                latest.distance_cm.eq(post.result.distance_cm),
+                latest.frame.eq(map_number),
+                latest.age.eq(started + matcher.new_frame - map_number),
+            ]
+        with m.Elif(matcher.new_frame & latest.valid & (latest.age != (1 << FRAME_BITS) - 1)):
+            m.d.sync += latest.age.eq(latest.age + 1)
         return m

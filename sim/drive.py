@@ -10,11 +10,11 @@ frame) and :func:`run_feature_extractors` (the three cameras through
 from pathlib import Path
 
 import numpy as np
-from amaranth.hdl import Elaboratable, Module, Shape, Value, signed
+from amaranth.hdl import ClockDomain, Elaboratable, Module, Shape, Value, signed
 from amaranth.lib import data
 from amaranth.sim import Simulator
 
-from ..hdl.core import CAMERAS, StereoCore
+from ..hdl.core import CAMERAS, ERROR_LAYOUT, StereoCore
 from ..hdl.feature_extractor import FeatureExtractor
 from ..hdl.matcher import Matcher
 from ..hdl.post_filter import PostFilter
@@ -341,8 +341,30 @@ def _maps_of(raw, config, layout):
             multi.reshape(shape))
 
 
+#: ``(name, bit)`` of every flag of :data:`~trinocular.hdl.core.ERROR_LAYOUT`.
+_ERROR_BITS = [(f"{kind}.{camera}" if camera else kind, ERROR_LAYOUT[kind].offset + k)
+               for kind in ("short", "stray", "skew")
+               for k, camera in enumerate(CAMERAS if kind != "skew" else [None])]
+
+
+def _reported(map_starts, done_at, resets):
+    """``(frame, done)`` index pairs: the frames on ``o`` (first pixels at ``map_starts``)
+    that reached their ``done`` (the first not yet paired after their start) with no reset
+    in between, and that ``done``."""
+    kept, j = [], 0
+    for k, begin in enumerate(map_starts):
+        while j < len(done_at) and done_at[j] < begin:
+            j += 1
+        end = done_at[j] if j < len(done_at) else float("inf")
+        if not any(begin <= r < end for r in resets):
+            kept.append((k, j))
+            j += 1
+    return kept
+
+
 def run_core(config, triplets, *, gaps=0.0, stalls=0.0, seed=0, wait_ready=True, features=False,
-             vcd=None, progress=None, max_cycles=None):
+             vcd=None, progress=None, max_cycles=None, streams=None, slot_cycles=0,
+             offsets=None, resets=(), events=None):
     """Run triplets through the whole :class:`~trinocular.hdl.core.StereoCore`.
 
     Parameters
@@ -359,16 +381,28 @@ def run_core(config, triplets, *, gaps=0.0, stalls=0.0, seed=0, wait_ready=True,
         Also collect every camera's gradient, edge and segment maps from inside the core.
     vcd, progress :
         As for :func:`run_feature_extractors`; ``max_cycles`` stops a simulation that hangs.
+    streams : dict of camera name to list of lists of raw payloads, optional
+        Replaces ``triplets`` as what the cameras send (faults: frames cut short, frames with
+        stray pixels after them, missing frames as empty lists): camera ``c`` begins list
+        ``n`` in cycle ``n · slot_cycles + offsets[c]`` (or as soon as it is through the one
+        before), whatever the core is doing.
+    resets : sequence of int
+        Cycles in which the core's reset is asserted (for one cycle each). A frame whose
+        ``done`` a reset prevents is not returned.
+    events : list, optional
+        Receives ``(cycle, name)`` for every error pulse of :attr:`StereoCore.errors`:
+        ``"short.<camera>"``, ``"stray.<camera>"``, ``"skew"``.
 
     Returns
     -------
     list of dict
-        One per frame the core took, in order: ``frame`` (its number, from 1), ``disparity``
-        (int16, −1 where no match) and ``multi`` maps, ``histogram`` (int64), ``result`` (a dict
-        of the result fields), ``cycles`` (from the frame's first pixel on any camera to
-        ``done``), ``map_cycles`` (from the same to its last pixel on ``o``, inclusive) and,
-        with ``features``, ``features[camera]`` as in
-        :func:`run_feature_extractors`.
+        One per frame the core reported, in order: ``frame`` (its number, from 1),
+        ``disparity`` (int16, −1 where no match) and ``multi`` maps, ``histogram`` (int64),
+        ``result`` (a dict of the result fields), ``fault``, ``latest`` (a dict of
+        :attr:`StereoCore.latest` after ``done``), ``cycles`` (from the frame's first pixel on
+        any camera to ``done``), ``map_cycles`` (from the same to its last pixel on ``o``,
+        inclusive; both ``None`` with ``streams`` or ``resets``) and, with ``features``,
+        ``features[camera]`` as in :func:`run_feature_extractors`.
     """
     for triplet in triplets:
         for camera, image in zip(CAMERAS, triplet):
@@ -376,6 +410,15 @@ def run_core(config, triplets, *, gaps=0.0, stalls=0.0, seed=0, wait_ready=True,
                 raise ValueError(f"{camera} image is {np.shape(image)[::-1]}, the "
                                  f"configuration {config.width}x{config.height}")
     core = StereoCore(config)
+    timed = streams is None and not resets
+    top, reset = core, None
+    if resets:
+        # The core under a module whose clock domain's reset the testbench can drive.
+        top = Module()
+        top.domains.sync = domain = ClockDomain("sync")
+        top.submodules.core = core
+        reset = domain.rst
+    offsets = offsets or {}
     pixels = config.width * config.height
     layout = core.o.payload.shape()
     first_of = field_reader(layout, "first")
@@ -390,7 +433,14 @@ def run_core(config, triplets, *, gaps=0.0, stalls=0.0, seed=0, wait_ready=True,
         layout_in = port.payload.shape()
 
         async def run(ctx):
-            for n, triplet in enumerate(triplets):
+            if streams is not None:
+                for n, elements in enumerate(streams[camera]):
+                    begin = n * slot_cycles + offsets.get(camera, 0)
+                    while clock[0] < begin:
+                        await ctx.tick()     # (`repeat` would raise at a reset)
+                    await stream_put(ctx, port, elements,
+                                     camera_gaps(len(elements), gaps, seed, n, k))
+            for n, triplet in enumerate(triplets if streams is None else ()):
                 if wait_ready and not ctx.get(core.ready):
                     await ctx.tick().until(core.ready)
                 elements = raster(triplet[k], layout_in)
@@ -398,6 +448,8 @@ def run_core(config, triplets, *, gaps=0.0, stalls=0.0, seed=0, wait_ready=True,
                                  camera_gaps(len(elements), gaps, seed, n, k))
             sent.append(camera)
         return run
+
+    map_starts = []         # cycle of each frame's first pixel on `o`
 
     async def map_consumer(ctx):
         pattern = ready_pattern(stalls, seed).tolist()
@@ -408,18 +460,28 @@ def run_core(config, triplets, *, gaps=0.0, stalls=0.0, seed=0, wait_ready=True,
             if valid and ready:
                 if first_of(raw):
                     pixel_log.append((number, []))
+                    map_starts.append(clock[0])
                 pixel_log[-1][1].append(raw)
             k += 1
             ctx.set(core.o.ready, pattern[k % len(pattern)])
 
+    latest_fields = ("valid", "nearest_disparity", "distance_cm", "frame", "age")
+
     async def result_consumer(ctx):
-        async for _, _, done, result in ctx.tick().sample(core.done, core.result):
+        after_done = False
+        async for _, _, done, result, fault, latest in ctx.tick().sample(
+                core.done, core.result, core.fault, core.latest):
+            if after_done:           # `latest` is updated with `done`
+                results[-1]["latest"] = {name: int(getattr(latest, name))
+                                         for name in latest_fields}
+            after_done = done
             if done:
                 results.append({
                     "nearest_disparity": int(result.nearest_disparity),
                     "found": bool(result.found),
                     "peak_count": int(result.peak_count),
                     "distance_cm": int(result.distance_cm),
+                    "fault": bool(fault),
                 })
 
     async def histogram_consumer(ctx):
@@ -447,8 +509,12 @@ def run_core(config, triplets, *, gaps=0.0, stalls=0.0, seed=0, wait_ready=True,
         # One testbench keeps the time of every event, so that cycle counts are exact.
         ports = [getattr(core, camera) for camera in CAMERAS]
         firsts = [port.valid & port.payload.first for port in ports]
-        async for _, _, done, transfer, *starting in ctx.tick().sample(
-                core.done, core.o.valid & core.o.ready, *firsts):
+        async for _, _, done, transfer, errors, *starting in ctx.tick().sample(
+                core.done, core.o.valid & core.o.ready, core.errors.as_value(), *firsts):
+            if events is not None and errors:
+                events.extend((clock[0], name) for name, bit in _ERROR_BITS if errors >> bit & 1)
+            if reset is not None:
+                ctx.set(reset, clock[0] + 1 in resets)
             for camera, start in zip(CAMERAS, starting):
                 if start:
                     seen[camera] += 1
@@ -476,25 +542,30 @@ def run_core(config, triplets, *, gaps=0.0, stalls=0.0, seed=0, wait_ready=True,
               **{f"{camera}_features": {port: getattr(core.extractors[camera], port)
                                         for port in ("gradient", "edges")}
                  for camera in CAMERAS}}
-    simulate(core, *[producer(k, camera) for k, camera in enumerate(CAMERAS)],
+    simulate(top, *[producer(k, camera) for k, camera in enumerate(CAMERAS)],
              _finisher(core.matcher.idle & ~core.post_filter.busy, sent), background=background,
              vcd=vcd, traces=traces)
 
     frames = []
-    for k, (number, raw) in enumerate(pixel_log):
+    for index_k, k in _reported(map_starts, done_at, resets):
+        number, raw = pixel_log[index_k]
         if len(raw) != pixels or k >= len(results):
             raise RuntimeError(f"frame {number} incomplete: {len(raw)} of {pixels} pixels")
         disparity, multi = _maps_of(raw, config, layout)
         index = (number - 1) % 256
+        timing = timed and index < len(started)
         frames.append({
             "frame": number,
             "disparity": disparity,
             "multi": multi,
             "histogram": np.array(histograms[k], dtype=np.int64),
-            "result": results[k],
-            "cycles": done_at[k] - started[index] if index < len(started) else None,
+            "result": {name: value for name, value in results[k].items()
+                       if name not in ("fault", "latest")},
+            "fault": results[k]["fault"],
+            "latest": results[k]["latest"],
+            "cycles": done_at[k] - started[index] if timing else None,
             "map_cycles": (map_ends[(k + 1) * pixels - 1] - started[index] + 1
-                           if index < len(started) else None),
+                           if timing else None),
         })
     if features:
         for frame in frames:

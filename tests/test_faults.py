@@ -1,0 +1,180 @@
+"""StereoCore under camera faults: frames cut short or too long, cameras out of step, resets.
+
+The cameras here run free, as real ones do: camera ``c`` begins its ``n``-th frame in cycle
+``n · slot + offset[c]``, with a slot long enough for the core to take every whole frame. Every
+frame the core reports is either flagged (``fault``, with a zero result) or equal to the model
+of the images it was taken from, map for map.
+"""
+
+import numpy as np
+import pytest
+
+from trinocular.hdl.core import CAMERAS
+from trinocular.hdl.raster import input_layout
+from trinocular.sim.drive import raster, run_core
+from trinocular.sim.synth import frame_period_cycles
+
+from conftest import SMALL
+from test_core import assert_frame_equals_model
+
+OVERLAP = SMALL.replace(overlap_frames=True)
+PIXELS = SMALL.width * SMALL.height
+#: Cycles per camera frame: the core's period and some blanking, so it can take every frame.
+SLOT = frame_period_cycles(SMALL) + 300
+ZERO_RESULT = {"nearest_disparity": 0, "found": False, "peak_count": 0, "distance_cm": 0}
+
+
+def elements(image):
+    return raster(image, input_layout(8))
+
+
+def camera_streams(triplets, edit=None):
+    """Every camera's frames as raw payload lists; ``edit(slot, camera, elements)`` may
+    return a changed list (a fault) for some of them."""
+    streams = {camera: [] for camera in CAMERAS}
+    for n, triplet in enumerate(triplets):
+        for camera, image in zip(CAMERAS, triplet):
+            sent = elements(image)
+            if edit is not None:
+                sent = edit(n, camera, sent)
+            streams[camera].append(sent)
+    return streams
+
+
+def run(config, triplets, edit=None, **kwargs):
+    events = []
+    frames = run_core(config, [], streams=camera_streams(triplets, edit), slot_cycles=SLOT,
+                      events=events, max_cycles=(len(triplets) + 2) * SLOT, **kwargs)
+    return frames, [name for _, name in events]
+
+
+def assert_good_or_flagged(config, frames, triplets, bad):
+    """Frames numbered in ``bad`` are flagged with a zero result; every other one equals the
+    model of the images of its slot."""
+    for frame in frames:
+        if frame["frame"] in bad:
+            assert frame["fault"], frame["frame"]
+            assert frame["result"] == ZERO_RESULT
+        else:
+            assert not frame["fault"], frame["frame"]
+            assert_frame_equals_model(config, frame, triplets[frame["frame"] - 1])
+
+
+@pytest.fixture(scope="module")
+def triplets(small_images):
+    """Four frames of three kinds; the road scene has a vehicle the post filter finds."""
+    return [small_images[k] for k in ("road", "tsukuba", "road", "random")]
+
+
+@pytest.mark.parametrize("config, stalls", [(SMALL, 0.0), (OVERLAP, 0.5)],
+                         ids=["32x24", "32x24-overlap-back-pressure"])
+def test_a_frame_cut_short_is_flagged_and_the_next_one_is_correct(config, triplets, stalls):
+    # The centre camera's second frame stops at pixel 500; its third starts on time.
+    def cut(n, camera, sent):
+        return sent[:500] if (n, camera) == (1, "center") else sent
+
+    frames, events = run(config, triplets, cut, stalls=stalls, seed=1)
+    numbers = [f["frame"] for f in frames]
+    assert numbers[:2] == [1, 2] and len(numbers) >= 3
+    assert_good_or_flagged(config, frames, triplets, bad={2})
+    assert "short.center" in events
+    # The last good distance stays that of frame 1 while frame 2 is reported spoilt; the cut
+    # is known only when frame 3 starts, so by then it is two frames old.
+    first, spoilt = frames[0], frames[1]
+    assert spoilt["latest"] == {**first["latest"], "age": 2}
+    assert first["latest"]["valid"] and first["latest"]["frame"] == 1
+
+
+def test_a_frame_too_long_is_flagged_and_the_next_one_is_correct(triplets):
+    rng = np.random.default_rng(3)
+    extra = elements(rng.integers(0, 256, (1, 40)))
+    extra[0] = 0                                   # not a `first`
+
+    def longer(n, camera, sent):
+        return sent + extra if (n, camera) == (1, "left") else sent
+
+    frames, events = run(SMALL, triplets, longer)
+    assert [f["frame"] for f in frames][:2] == [1, 2]
+    assert_good_or_flagged(SMALL, frames, triplets, bad={2})
+    assert events.count("stray.left") == 1
+
+
+def test_stray_pixels_long_after_a_frame_are_flagged_but_spoil_no_frame(triplets):
+    # Ten pixels without a `first` just before the right camera's third frame: the second
+    # was whole, and is reported as such.
+    def stray(n, camera, sent):
+        return [0] * 10 + sent if (n, camera) == (2, "right") else sent
+
+    frames, events = run(SMALL, triplets, stray)
+    assert [f["frame"] for f in frames] == [1, 2, 3, 4]
+    assert_good_or_flagged(SMALL, frames, triplets, bad=set())
+    assert events == ["stray.right"]
+
+
+def test_a_camera_reset_is_flagged_and_never_matched(triplets):
+    # The centre camera sends ten pixels of its second frame (it is reset), then goes on.
+    def reset(n, camera, sent):
+        return sent[:10] if (n, camera) == (1, "center") else sent
+
+    frames, events = run(SMALL, triplets, reset)
+    numbers = [f["frame"] for f in frames]
+    assert 1 in numbers and 2 not in numbers and len(numbers) >= 2
+    assert_good_or_flagged(SMALL, frames, triplets, bad=set())
+    assert "short.center" in events and "skew" in events
+
+
+@pytest.mark.parametrize("config", [SMALL, OVERLAP], ids=["32x24", "32x24-overlap"])
+def test_a_missing_frame_is_flagged_and_the_numbering_holds(config, triplets):
+    # The right camera loses its second frame: frame 2 is never matched, and the frames after
+    # it keep their numbers (1, 3, 4: each is matched with its own images).
+    def lose(n, camera, sent):
+        return [] if (n, camera) == (1, "right") else sent
+
+    frames, events = run(config, triplets, lose)
+    numbers = [f["frame"] for f in frames]
+    assert numbers[0] == 1 and 2 not in numbers and 3 in numbers
+    assert_good_or_flagged(config, frames, triplets, bad=set())
+    assert events.count("skew") == 1
+    after = frames[numbers.index(3)]["latest"]    # the road scene of frame 3 is found
+    assert after["valid"] and after["frame"] == 3 and after["age"] == 0
+
+
+@pytest.mark.parametrize("late, taken", [(200, True), (SMALL.max_camera_skew + 1, False)],
+                         ids=["within-the-skew", "beyond-the-skew"])
+def test_cameras_out_of_step(triplets, late, taken):
+    frames, events = run(SMALL, triplets, offsets={"left": 0, "center": late, "right": 30})
+    if taken:
+        assert [f["frame"] for f in frames] == [1, 2, 3, 4] and "skew" not in events
+    else:
+        # (The late camera's `first` may also begin a frame of its own, which fails too.)
+        assert frames == [] and events.count("skew") >= len(triplets)
+    assert_good_or_flagged(SMALL, frames, triplets, bad=set())
+
+
+@pytest.mark.parametrize("when", [300, PIXELS + 200], ids=["mid-frame", "mid-matching"])
+def test_after_a_reset_the_next_frame_is_correct(triplets, when):
+    # A reset during the second frame (while its pixels arrive, or while it is matched): the
+    # frames after it are numbered from 1 again and equal the model of their images.
+    frames, events = run(SMALL, triplets, resets=[SLOT + when])
+    assert [f["frame"] for f in frames] == [1, 1, 2]
+    for frame, triplet in zip(frames, [triplets[0], *triplets[2:]]):
+        assert not frame["fault"]
+        assert_frame_equals_model(SMALL, frame, triplet)
+    if when < PIXELS:
+        # The rest of the frame under way is stray: each camera says so once.
+        assert sorted(events) == [f"stray.{camera}" for camera in sorted(CAMERAS)]
+
+
+def test_the_last_good_distance_and_its_age(small_images):
+    # Road, then two dark frames (nothing found), then road again.
+    dark = tuple(np.zeros_like(image) for image in small_images["road"])
+    triplets = [small_images["road"], dark, dark, small_images["road"]]
+    frames, _ = run(SMALL, triplets)
+    assert [f["frame"] for f in frames] == [1, 2, 3, 4]
+    assert_good_or_flagged(SMALL, frames, triplets, bad=set())
+    found = frames[0]["result"]
+    assert found["found"] and not frames[1]["result"]["found"]
+    expected = {"valid": 1, "nearest_disparity": found["nearest_disparity"],
+                "distance_cm": found["distance_cm"], "frame": 1}
+    assert [f["latest"] for f in frames[:3]] == [{**expected, "age": age} for age in (0, 1, 2)]
+    assert frames[3]["latest"] == {**expected, "frame": 4, "age": 0}
