@@ -11,13 +11,14 @@ Typical use::
     result.save("out/", center)
 """
 
+import re
 import sys
 from pathlib import Path
 
 import cv2
 import numpy as np
 
-from ..hdl.config import StereoConfig
+from ..hdl.config import MAX_SIZE, StereoConfig
 from . import backends
 from .result import MAP_DTYPES, InputError, StereoResult
 
@@ -30,6 +31,33 @@ def _note(message):
     print(f"trinocular: note: {message}", file=sys.stderr)
 
 
+_PNM_HEADER = re.compile(rb"P[1-6](?:\s|#[^\n]*\n)+(\d+)(?:\s|#[^\n]*\n)+(\d+)")
+
+
+def _header_size(data):
+    """``(width, height)`` from a PNG, PNM or JPEG header, without decoding; ``None`` for
+    other formats or a header too short to tell."""
+    if data[:8] == b"\x89PNG\r\n\x1a\n" and data[12:16] == b"IHDR" and len(data) >= 24:
+        return int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
+    if match := _PNM_HEADER.match(data[:4096]):
+        return int(match[1]), int(match[2])
+    if data[:2] == b"\xff\xd8":
+        at = 2
+        while at + 9 <= len(data) and data[at] == 0xFF:
+            marker = data[at + 1]
+            if 0xC0 <= marker <= 0xCF and marker not in (0xC4, 0xC8, 0xCC):  # a start of frame
+                return (int.from_bytes(data[at + 7:at + 9], "big"),
+                        int.from_bytes(data[at + 5:at + 7], "big"))
+            at += 2 + int.from_bytes(data[at + 2:at + 4], "big")
+    return None
+
+
+def _check_size(path, width, height):
+    if width > MAX_SIZE or height > MAX_SIZE:
+        raise InputError(f"{path}: {width}x{height} image, larger than the largest frame "
+                         f"trinocular takes, {MAX_SIZE}x{MAX_SIZE}")
+
+
 def load_image(path, *, notes=_note):
     """Read an 8-bit gray image; colour images are converted with the luma weights.
 
@@ -40,7 +68,8 @@ def load_image(path, *, notes=_note):
     ------
     InputError
         Missing, unreadable or empty file, a directory, a file that is not an image, an image
-        that is not 8 bits per channel.
+        that is not 8 bits per channel, an image larger than ``MAX_SIZE`` (4096) on a side
+        (for PNG, PNM and JPEG told from the header, before any pixel is decoded).
     """
     path = Path(path)
     if path.is_dir():
@@ -53,11 +82,17 @@ def load_image(path, *, notes=_note):
         raise InputError(f"{path}: cannot read ({exc.strerror or exc})") from None
     if not data:
         raise InputError(f"{path}: empty file")
+    if (size := _header_size(data)) is not None:
+        _check_size(path, *size)
     # OpenCV logs decoder errors itself; the one-line InputError below says it instead.
     cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)
-    image = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED)
+    try:
+        image = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED)
+    except cv2.error:       # e.g. more pixels than OpenCV's CV_IO_MAX_IMAGE_PIXELS
+        image = None
     if image is None or image.size == 0:
         raise InputError(f"{path}: not an image OpenCV can read (or a truncated one)")
+    _check_size(path, image.shape[1], image.shape[0])
     if image.dtype != np.uint8:
         bits = image.dtype.itemsize * 8
         raise InputError(f"{path}: {bits}-bit image; trinocular takes 8-bit images "
@@ -74,13 +109,19 @@ def load_image(path, *, notes=_note):
 
 
 def load_triplet(left, center, right, *, notes=_note):
-    """Read the left, centre and right images; they must have the same size."""
-    images = tuple(load_image(p, notes=notes) for p in (left, center, right))
+    """Read the left, centre and right images; they must have the same size.
+
+    The notes on colour conversion come only when all three are read, so that bad input gives
+    nothing but the error."""
+    said = []
+    images = tuple(load_image(p, notes=said.append) for p in (left, center, right))
     shapes = {img.shape for img in images}
     if len(shapes) != 1:
         sizes = ", ".join(f"{name} {img.shape[1]}x{img.shape[0]}"
                           for name, img in zip(("left", "center", "right"), images))
         raise InputError(f"the three images differ in size ({sizes})")
+    for message in said:
+        notes(message)
     return images
 
 
