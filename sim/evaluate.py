@@ -22,7 +22,7 @@ from .pictures import _pyplot, disparity_picture, histogram_picture
 from .scene import SceneSpec, render_scene
 
 __all__ = ["DISTANCES", "ILLUMINATIONS", "scene_case", "distance_error", "accuracy",
-           "match_binocular", "peer_disparity", "evaluate", "Case"]
+           "match_binocular", "peer_disparity", "load_tsukuba", "evaluate", "Case"]
 
 DISTANCES = (5.0, 10.0, 15.0, 20.0, 30.0, 40.0, 60.0, 80.0)
 ILLUMINATIONS = (1.0, 0.5, 0.25)
@@ -228,17 +228,31 @@ def _summary(config, cases, tsukuba):
     return lines
 
 
-def _tsukuba_section(config, data_dir):
+def load_tsukuba(data_dir):
+    """The Tsukuba views ``scene1.row3.col1…5.ppm`` (gray, keyed 1…5) and the centre's
+    ``truedisp.row3.col3.pgm`` (key ``"truth"``), the 256 × 256 window of each.
+
+    Raises
+    ------
+    InputError
+        A file missing or not an image (see `trinocular.sim.api.load_image`).
+    """
     from .api import load_image
 
+    data_dir = Path(data_dir)
+    window = (slice(16, 272), slice(64, 320))
+    names = {c: f"scene1.row3.col{c}.ppm" for c in range(1, 6)}
+    names["truth"] = "truedisp.row3.col3.pgm"
+    return {key: load_image(data_dir / name, notes=lambda _: None)[window]
+            for key, name in names.items()}
+
+
+def _tsukuba_section(config, tsukuba):
     rows = []
     figures = {}
-    window = (slice(16, 272), slice(64, 320))
     for step, cols in ((1, (2, 3, 4)), (2, (1, 3, 5))):
-        images = [load_image(data_dir / f"scene1.row3.col{c}.ppm", notes=lambda _: None)[window]
-                  for c in cols]
-        raw = cv2.imread(str(data_dir / "truedisp.row3.col3.pgm"), cv2.IMREAD_UNCHANGED)
-        truth = raw[window].astype(np.float64) / 16.0 * step
+        images = [tsukuba[c] for c in cols]
+        truth = tsukuba["truth"].astype(np.float64) / 16.0 * step
         for dmax in (config.max_disparity, 16 * step):
             c = config.replace(max_disparity=dmax)
             result = model.run_model(c, *images)
@@ -397,6 +411,11 @@ def evaluate(out_dir, *, quick=False, seeds=None, data_dir=None, verilator=True)
     Returns a dictionary of the headline figures (for tests and callers).
     """
     config = StereoConfig()
+    # Read first: a bad file in the data folder fails the command before the sweep, not after.
+    data_dir = Path(data_dir) if data_dir else None
+    images = None
+    if data_dir is not None and (data_dir / "truedisp.row3.col3.pgm").exists():
+        images = load_tsukuba(data_dir)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     distances = QUICK_DISTANCES if quick else DISTANCES
@@ -407,10 +426,9 @@ def evaluate(out_dir, *, quick=False, seeds=None, data_dir=None, verilator=True)
     cases = _sweep(config, distances, illuminations, seeds)
     synthetic, false = _synthetic_section(config, cases, distances, illuminations)
     _plots(config, cases, distances, out)
-    data_dir = Path(data_dir) if data_dir else None
     tsukuba = None
-    if data_dir is not None and (data_dir / "truedisp.row3.col3.pgm").exists():
-        tsukuba, tfig = _tsukuba_section(config, data_dir)
+    if images is not None:
+        tsukuba, tfig = _tsukuba_section(config, images)
     sections = [
         "# Evaluation: how well the core measures distance",
         "",
