@@ -2,7 +2,8 @@
 
 Every command that takes a configuration accepts each `StereoConfig` field as a kebab-case flag
 (``--max-disparity 48``). Bad input (files, sizes, values) ends with one line on stderr and exit
-status 2, never a traceback.
+status 2, never a traceback (`main`); an output folder appears only once it is complete
+(`trinocular.sim.result.staged_folder`).
 """
 
 import argparse
@@ -13,7 +14,7 @@ from pathlib import Path
 
 from ..hdl.config import StereoConfig
 from . import api, backends
-from .result import InputError, write_atomically
+from .result import InputError, staged_folder, write_atomically
 
 __all__ = ["main", "build_parser"]
 
@@ -177,10 +178,14 @@ def _check_out_file(flag, path):
     return out
 
 
-def _check_out_dir(path):
+def _check_out_dir(path, flag="--out"):
+    """The folder an option names for output: a directory, or a name where one can be made."""
     out = Path(path)
     if out.exists() and not out.is_dir():
-        raise InputError(f"{out}: exists and is not a directory")
+        raise InputError(f"{flag} {out}: exists and is not a directory")
+    existing = next(p for p in out.absolute().parents if p.exists())
+    if not existing.is_dir():
+        raise InputError(f"{flag} {out}: {existing} is not a directory")
     return out
 
 
@@ -200,7 +205,8 @@ def cmd_scene(args):
     spec = _scene_spec(args)
     out = _check_out_dir(args.out)
     scene = render_scene(config, spec)
-    write_scene(scene, out)
+    with staged_folder(out, last="truth.json") as stage:
+        write_scene(scene, stage)
     truth = scene.truth
     if truth["lead_distance_m"] is None:
         what = "no lead vehicle"
@@ -219,7 +225,8 @@ def cmd_run(args):
     result = api.run(config, left, center, right, backend=args.backend,
                      **_backend_options(args))
     if out is not None:
-        result.save(out, center)
+        with staged_folder(out, last="result.json") as stage:
+            result.save(stage, center)
     if args.json:
         print(json.dumps(result.to_json(), indent=2))
     else:
@@ -250,8 +257,9 @@ def cmd_demo(args):
     result = api.run(config, scene.left, scene.center, scene.right, backend=args.backend,
                      **options)
     if out is not None:
-        write_scene(scene, out)
-        result.save(out, scene.center)
+        with staged_folder(out, last="result.json") as stage:
+            write_scene(scene, stage)
+            result.save(stage, scene.center)
     truth = scene.truth
     if truth["lead_distance_m"] is None:
         print("true:     no lead vehicle")
@@ -305,8 +313,9 @@ def cmd_evaluate(args):
         if data is None:
             print("trinocular evaluate: note: no Tsukuba set found (give --data DIR); "
                   "the report leaves it out", file=sys.stderr)
-    figures = evaluate(out, quick=args.quick, seeds=args.seeds, data_dir=data,
-                       verilator=not args.no_verilator)
+    with staged_folder(out, last="evaluation.md") as stage:
+        figures = evaluate(stage, quick=args.quick, seeds=args.seeds, data_dir=data,
+                           verilator=not args.no_verilator)
     cases = figures["cases"]
     vehicles = [c for c in cases if c.distance is not None]
     print(f"wrote {out / 'evaluation.md'}: {sum(c.within_quantisation for c in vehicles)} of "
@@ -327,6 +336,8 @@ def cmd_synth(args):
     if freq <= 0:
         raise InputError(f"--freq must be a positive number of MHz, not {freq:g}")
     target = _check_out_file("--json", args.json) if args.json else None
+    if args.keep is not None:
+        _check_out_dir(args.keep, "--keep")
     if args.asic:
         result = synthesize_asic(config, unit=args.unit, work_dir=args.keep)
         lines = asic_report_text(result)

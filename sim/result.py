@@ -1,7 +1,9 @@
 """The outcome of a run, the same for every backend, and how it is written to a folder."""
 
+import contextlib
 import json
 import os
+import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -9,7 +11,7 @@ import numpy as np
 
 from ..hdl.config import StereoConfig
 
-__all__ = ["InputError", "StereoResult", "MAP_DTYPES", "write_atomically"]
+__all__ = ["InputError", "StereoResult", "MAP_DTYPES", "write_atomically", "staged_folder"]
 
 #: Every map a run writes as ``.npy``, with its dtype.
 MAP_DTYPES = {
@@ -25,6 +27,10 @@ MAP_DTYPES = {
 }
 
 
+class InputError(Exception):
+    """Input a user can fix (a bad file, a size mismatch, a bad parameter): one-line message."""
+
+
 def write_atomically(path, text):
     """Write ``text`` to ``path`` through a temporary file beside it, so that ``path`` either
     holds the whole text or is left as it was."""
@@ -34,8 +40,36 @@ def write_atomically(path, text):
     os.replace(tmp, path)
 
 
-class InputError(Exception):
-    """Input a user can fix (a bad file, a size mismatch, a bad parameter): one-line message."""
+@contextlib.contextmanager
+def staged_folder(path, *, last=None):
+    """A hidden folder beside ``path`` to write a folder's files into; they reach ``path`` only
+    if the block ends without an exception, so a failure leaves ``path`` as it was.
+
+    A ``path`` that does not exist yet appears whole, in one rename. Into an existing folder
+    the files move one by one, replacing their namesakes, with ``last`` (the file that says
+    the folder is complete) removed first and moved in after the others.
+    """
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise InputError(f"{path}: exists and is not a directory")
+    target = Path(os.path.abspath(path))     # a name even for "."
+    stage = target.with_name(f".{target.name}.partial-{os.getpid()}")
+    shutil.rmtree(stage, ignore_errors=True)
+    try:
+        stage.mkdir(parents=True)
+    except OSError as exc:
+        raise InputError(f"{path}: cannot create a folder there ({exc.strerror})") from None
+    try:
+        yield stage
+        if not target.exists():
+            stage.rename(target)
+            return
+        if last is not None:
+            (target / last).unlink(missing_ok=True)
+        for entry in sorted(stage.iterdir(), key=lambda entry: entry.name == last):
+            os.replace(entry, target / entry.name)
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
 
 
 @dataclass
