@@ -502,14 +502,26 @@ def build_parser():
 
 
 def main(argv=None):
-    """Entry point of the ``trinocular`` console script; returns the exit status."""
+    """Entry point of the ``trinocular`` console script; returns the exit status.
+
+    The one place where input a user can fix becomes an error message: an `InputError`
+    (bad files, sizes, values; configuration errors are turned into one where the
+    configuration is made) or an `OSError` (a file that cannot be written, a full disk) ends
+    the command with one line on stderr and exit status 2, as argparse does for bad flags.
+    """
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args, extra = parser.parse_known_args(argv)
+    if extra:       # named after the command, as its other argument errors are
+        parser.exit(2, f"trinocular {args.command}: error: unrecognized arguments: "
+                       f"{' '.join(extra)}\n")
     try:
         return args.func(args)
     except InputError as exc:
-        print(f"trinocular {args.command}: error: {exc}", file=sys.stderr)
-        return 2
+        message = str(exc)
+    except OSError as exc:
+        message = f"{exc.filename}: {exc.strerror}" if exc.filename and exc.strerror else str(exc)
+    print(f"trinocular {args.command}: error: {' '.join(message.split())}", file=sys.stderr)
+    return 2
 
 
 if __name__ == "__main__":
