@@ -28,8 +28,9 @@ class BoardTop(wiring.Component):
     same camera ports), so the board shows a result without cameras; the choice is made when
     the design is built. The D / V / M map is not used (``o`` is always ready); after each
     frame the core takes, :class:`~.result_line.ResultLine` sends ``frame NNN: d DDD, CCCCC cm,
-    PPPPP peaks`` (or ``frame NNN: no vehicle``) over the UART, and the LEDs show the nearest
-    disparity (LEDs 0–6, its low seven bits) and whether a vehicle was found (LED 7).
+    PPPPP peaks`` (or ``frame NNN: no vehicle``, or ``frame NNN: camera fault``) over the UART,
+    and the LEDs show the nearest disparity (LEDs 0–6, its low seven bits) and whether a
+    vehicle was found (LED 7).
 
     Parameters
     ----------
@@ -98,6 +99,7 @@ class BoardTop(wiring.Component):
             core.o.ready.eq(1),
             line.result.eq(core.result),
             line.done.eq(core.done),
+            line.fault.eq(core.fault),
             line.frame.eq(core.frame),
             self.tx.eq(uart.tx),
             self.leds.eq(core.result.nearest_disparity[:LED_COUNT - 1]),

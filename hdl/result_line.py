@@ -9,7 +9,7 @@ from .matcher import FRAME_BITS
 from .post_filter import result_layout
 from .tables import DISTANCE_BITS
 
-__all__ = ["ResultLine", "field_digits", "line_program"]
+__all__ = ["ResultLine", "KINDS", "field_digits", "line_program"]
 
 #: The numbers a line can show, in the order of their field index.
 FIELDS = ("frame", "nearest_disparity", "distance_cm", "peak_count")
@@ -25,12 +25,18 @@ def field_digits(config):
     }
 
 
-def line_program(config, found):
-    """The line as tokens: characters, and ``(field, digits)`` for a number.
+#: The kinds of line, in the order of their programs.
+KINDS = ("found", "none", "fault")
 
-    With a vehicle, at the defaults (Dmax 96, 256 × 256): ``frame 001: d 42, 00457 cm, 00567
-    peaks``; without: ``frame 001: no vehicle``; each ends in CR LF. The frame number is the
-    core's, modulo 256 (``frame 000`` follows ``frame 255``).
+
+def line_program(config, kind):
+    """The line of ``kind`` (one of :data:`KINDS`) as tokens: characters, and
+    ``(field, digits)`` for a number.
+
+    With a vehicle (``found``), at the defaults (Dmax 96, 256 × 256): ``frame 001: d 42, 00457
+    cm, 00567 peaks``; without (``none``): ``frame 001: no vehicle``; for a frame a camera
+    spoilt (``fault``): ``frame 001: camera fault``; each ends in CR LF. The frame number is
+    the core's, modulo 256 (``frame 000`` follows ``frame 255``).
     """
     digits = field_digits(config)
 
@@ -38,12 +44,12 @@ def line_program(config, found):
         return [(field, digits[field])]
 
     tokens = list("frame ") + number("frame") + list(": ")
-    if found:
+    if kind == "found":
         tokens += (list("d ") + number("nearest_disparity") + list(", ") +
                    number("distance_cm") + list(" cm, ") + number("peak_count") +
                    list(" peaks"))
     else:
-        tokens += list("no vehicle")
+        tokens += list({"none": "no vehicle", "fault": "camera fault"}[kind])
     return tokens + list("\r\n")
 
 
@@ -65,6 +71,8 @@ class ResultLine(wiring.Component):
     result : In(:func:`~.post_filter.result_layout`)
     done : In(1)
         ``result`` has just been updated.
+    fault : In(1)
+        With ``done``: the frame was spoilt by a camera (:attr:`.core.StereoCore.fault`).
     frame : In(8)
         The number of the frame the result is of.
     o : Out(stream of 8-bit characters)
@@ -77,6 +85,7 @@ class ResultLine(wiring.Component):
         super().__init__({
             "result": In(result_layout(config)),
             "done": In(1),
+            "fault": In(1),
             "frame": In(FRAME_BITS),
             "o": Out(stream.Signature(8)),
             "busy": Out(1),
@@ -95,11 +104,10 @@ class ResultLine(wiring.Component):
                 return {"field": FIELDS.index(field), "digits": digits, "is_number": 1}
             return {"char": ord(token)}
 
-        programs = {found: line_program(c, found) for found in (True, False)}
-        start = {True: 0, False: len(programs[True]) + 1}
-        words = []
-        for found in (True, False):
-            words += [encode(t) for t in programs[found]] + [{"end": 1}]
+        start, words = {}, []
+        for kind in KINDS:
+            start[kind] = len(words)
+            words += [encode(t) for t in line_program(c, kind)] + [{"end": 1}]
         m.submodules.program = program = memory.Memory(shape=op, depth=len(words), init=words)
         fetch = program.read_port(domain="comb")
 
@@ -122,7 +130,8 @@ class ResultLine(wiring.Component):
                         values[1].eq(self.result.nearest_disparity),
                         values[2].eq(self.result.distance_cm),
                         values[3].eq(self.result.peak_count),
-                        pc.eq(Mux(self.result.found, start[True], start[False])),
+                        pc.eq(Mux(self.fault, start["fault"],
+                                  Mux(self.result.found, start["found"], start["none"]))),
                     ]
                     m.next = "TOKEN"
             with m.State("TOKEN"):

@@ -11,15 +11,17 @@ __all__ = ["result_line", "stored_triplet", "decode_uart", "run_board", "TEST_DI
 TEST_DISTANCE_M = 20.0
 
 
-def result_line(config, frame, peak, distance_cm):
+def result_line(config, frame, peak, distance_cm, fault=False):
     """The line the board sends for a frame: the specification of
     :class:`~trinocular.hdl.result_line.ResultLine` (fields zero-padded to their widest value).
 
     ``peak`` is the model's :class:`~trinocular.sim.model.PeakResult`; ``distance_cm`` the
-    distance table's entry for its disparity.
+    distance table's entry for its disparity; ``fault``, the core flagged the frame spoilt.
     """
     d_digits = len(str(config.max_disparity))
     p_digits = len(str(config.width * config.height))
+    if fault:
+        return f"frame {frame:03d}: camera fault\r\n"
     if not peak.found:
         return f"frame {frame:03d}: no vehicle\r\n"
     return (f"frame {frame:03d}: d {peak.disparity:0{d_digits}d}, {distance_cm:05d} cm, "

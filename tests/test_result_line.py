@@ -21,6 +21,7 @@ def random_results(config, count, seed):
         results.append({
             "frame": 255 if extreme else int(rng.integers(256)),
             "found": found or extreme,
+            "fault": k == 3 or (k > 3 and bool(rng.random() < 0.2)),  # spoilt: once, then maybe
             "nearest_disparity": config.max_disparity if extreme else int(
                 rng.integers(config.max_disparity + 1)),
             "distance_cm": 65535 if extreme else int(rng.integers(65536)),
@@ -34,7 +35,8 @@ def send(config, results, stalls):
     """Each result to the unit in turn (after the last line has left); the text received."""
     dut = ResultLine(config)
     lines = [result_line(config, r["frame"], PeakResult(r["nearest_disparity"], r["found"],
-                                                        r["peak_count"]), r["distance_cm"])
+                                                        r["peak_count"]), r["distance_cm"],
+                         r["fault"])
              for r in results]
     received = []
 
@@ -42,6 +44,7 @@ def send(config, results, stalls):
         for r in results:
             await ctx.tick().until(~dut.busy)
             ctx.set(dut.frame, r["frame"])
+            ctx.set(dut.fault, r["fault"])
             for name in ("found", "nearest_disparity", "distance_cm", "peak_count"):
                 ctx.set(getattr(dut.result, name), r[name])
             ctx.set(dut.done, 1)
