@@ -46,8 +46,12 @@ def camera_resources():
 
 
 class ULX3SPlatform(ULX3S_85F_Platform):
-    """The ULX3S 85F with the camera ports added. Programming the board is left to the user's
-    tool (``openFPGALoader -b ulx3s trinocular_ulx3s.bit``), so it is not required here."""
+    """The ULX3S 85F with the camera ports added, and the FIRE 1 button (``button_fire`` 0) as
+    the design's reset: pressed, it resets the core, which then takes the next frame that
+    starts (:class:`~.core.StereoCore`). Programming the board is left to the user's tool
+    (``openFPGALoader -b ulx3s trinocular_ulx3s.bit``), so it is not required here."""
+
+    default_rst = "button_fire"
 
     def __init__(self):
         super().__init__()

@@ -16,7 +16,8 @@ HEADER = """\
 # Cameras on the GPIO header (amaranth-boards connector gpio 0, pins 0+ 0- 1+ ...), eleven pins
 # each: pclk, fv (frame valid / VSYNC), lv (line valid / HREF), data[0..7]; camera_0 is the
 # left camera, camera_1 the centre, camera_2 the right. The result line leaves on uart_0 tx
-# (the FTDI USB serial port, 115200 8N1); led_0..6 show the nearest disparity, led_7 `found`.
+# (the FTDI USB serial port, 115200 8N1); led_0..6 show the nearest disparity, led_7 `found`;
+# button_fire_0 (FIRE 1) resets the design.
 """
 
 
