@@ -87,8 +87,9 @@ class _Store(Elaboratable):
     after the row's last pixel, when the port is free (the next pixel, if any, is in column 0
     and writes nothing).
 
-    A frame being captured is *spoilt* if a ``first`` cuts it short, or if the camera sends
-    stray pixels (``stray``) before its last pixel is in: ``spoilt`` is high for that cycle.
+    A frame being captured is *spoilt* if a ``first`` cuts it short, if the camera sends
+    stray pixels (``stray``) before its last pixel is in, or if the other cameras have begun
+    the next frame and this one has not (``end``): ``spoilt`` is high for that cycle.
     A frame cut short counts as delivered whole (its missing groups hold whatever an older
     frame left there), so that the matching of a frame taken always ends.
     """
@@ -111,6 +112,7 @@ class _Store(Elaboratable):
         self.first_ok = Signal(init=1)   # in
         self.blocked = Signal()      # out
         self.stray = Signal()        # in: the camera sent a pixel outside any frame
+        self.end = Signal()          # in: the camera missed the next frame's start
         self.spoilt = Signal()       # out: the frame being captured is cut short or too long
         self.groups = Signal(range(groups + 1))  # out: complete groups of the captured frame
         # One memory per lane (row of the group), all addressed alike: each is a whole block
@@ -162,7 +164,7 @@ class _Store(Elaboratable):
         group_index = Signal(range(groups + 1))  # of the next pixel
         starting = self.i.valid & self.i.payload.first
         incomplete = capturing & (group_index != groups)
-        m.d.comb += self.spoilt.eq(incomplete & (starting | self.stray))
+        m.d.comb += self.spoilt.eq(incomplete & (starting | self.stray | self.end))
         with m.If(self.i.valid):
             with m.If(self.i.payload.first):
                 m.d.sync += [x.eq(1), lane.eq(0), base.eq(0), group_index.eq(0),
@@ -178,6 +180,10 @@ class _Store(Elaboratable):
                     m.d.sync += [base.eq(base + width), group_index.eq(group_index + 1)]
             with m.Else():
                 m.d.sync += x.eq(x + 1)
+        with m.If(self.end & incomplete & ~starting):
+            # The other cameras have begun the next frame and this one has not: its frame is
+            # over (a camera that stops mid-frame must not stop the matcher).
+            m.d.sync += [self.groups.eq(groups), stale.eq(2), capturing.eq(0)]
         # Position of the incoming pixel (the registers hold the next one's, except at `first`).
         px = Mux(self.i.payload.first, 0, x)
         plane = Mux(self.i.payload.first, 0, lane)
@@ -444,6 +450,7 @@ class Matcher(wiring.Component):
             opens.eq(firsts.any() & (~gathering | again)),
             joined.eq(Mux(opens, firsts, members | firsts)),
             expired.eq(gathering & ~opens & (window == 0)),
+            *[store.end.eq(expired & ~members[k]) for k, store in enumerate(stores.values())],
             self.skew.eq(again | expired),
             self.new_frame.eq(opens),
         ]
@@ -484,10 +491,11 @@ class Matcher(wiring.Component):
             m.d.sync += armed.eq(1)
         given_up = Signal()
         # Not in the cycle all three have taken a frame (a camera starting again then begins
-        # another), nor with overlap_frames in the cycle a frame is given up.
-        m.d.comb += taking.eq((armed | self.ready) & ~took & ~(given_up if overlap else 0))
+        # another). A capture for a frame given up in the same cycle is aborted (below), so
+        # that `given_up` is off the path to the stores' write enables.
+        m.d.comb += taking.eq((armed | self.ready) & ~took)
         in_take = Signal()             # a `first` in this cycle belongs to the frame taken
-        m.d.comb += in_take.eq(Mux(opens, taking, gathering & for_take & ~given_up))
+        m.d.comb += in_take.eq(Mux(opens, taking, gathering & for_take))
         for k, (name, store) in enumerate(stores.items()):
             m.d.comb += store.capture.eq(firsts[k] & in_take)
             with m.If(store.capture):
@@ -503,22 +511,30 @@ class Matcher(wiring.Component):
         late_spoilt = Signal()
         m.d.comb += late_spoilt.eq(Cat(*[store.spoilt & ~(taken[name] & ~took)
                                          for name, store in stores.items()]).any())
-        with m.If(given_up):
-            m.d.sync += [t.eq(0) for t in taken.values()]
-            with m.If(~opens):
-                m.d.sync += for_take.eq(0)
-            if overlap:
-                m.d.sync += [armed.eq(0), *[f.eq(0) for f in fresh.values()]]
+        with m.If(given_up & ~opens):
+            m.d.sync += for_take.eq(0)
         for name, store in stores.items():
-            with m.If(given_up & store.capture):
-                m.d.sync += taken[name].eq(1)  # it begins the next frame, which is taken
-            abort = given_up & taken[name] & ~store.capture
+            # A camera starting again begins the next frame, which is taken if the matcher
+            # is taking; every other capture of the frame given up is aborted.
+            renewed = store.capture & opens
+            with m.If(given_up):
+                m.d.sync += taken[name].eq(renewed)
+                if overlap:
+                    m.d.sync += fresh[name].eq(renewed & ~idle)
+            abort = given_up & (taken[name] | store.capture) & ~renewed
             if overlap:
                 abort |= dropped & (fresh[name] | store.capture)
             m.d.comb += store.abort.eq(abort)
         start = Signal()               # matching of the next frame starts
-        # (Not a frame being dropped: one blocked in the cycle the older one's matching ended.)
-        m.d.comb += start.eq(~running & ((to_match != 0) | took) & ~dropped)
+        # Not a frame being dropped (one blocked in the cycle the older one's matching ended),
+        # nor while blocks of the frame before are still in stages A-C: its last group's bank
+        # is marked full only when its last block is written, and the next frame's first
+        # group goes to the same bank when H / lanes is odd (found by a review, at P = 2).
+        a_valid = Signal()
+        b_valid = Signal()
+        c_valid = Signal()
+        m.d.comb += start.eq(~running & ~a_valid & ~b_valid & ~c_valid &
+                             ((to_match != 0) | took) & ~dropped)
         finished = Signal()            # the last pixel of a frame has left `o`
         gone = Signal()                # ... after all three had taken it
         m.d.comb += gone.eq(dropped & ((to_match != 0) | took))
@@ -610,7 +626,6 @@ class Matcher(wiring.Component):
 
         # Stage A: this cycle's block registered, with the read addresses (so that no adder
         # stands between a register and a block RAM's address).
-        a_valid = Signal()
         a_block = Signal(block_layout)
         a_right = [Signal.like(r.addr, name=f"a_right_{k}") for k, r in enumerate(reads_r)]
         a_left = [Signal.like(r.addr, name=f"a_left_{k}") for k, r in enumerate(reads_l)]
@@ -634,7 +649,6 @@ class Matcher(wiring.Component):
         m.d.comb += [read_c.addr.eq(a_centre), read_c.en.eq(a_valid)]
 
         # Stage B's view of the block (registered with the reads).
-        b_valid = Signal()
         b_block = Signal(block_layout)
         m.d.sync += b_valid.eq(a_valid)
         with m.If(a_valid):
@@ -657,7 +671,6 @@ class Matcher(wiring.Component):
 
         # Stage C: stage B's view and the reads registered once more (a block RAM's
         # clock-to-output time leaves no room for the gates in the same cycle).
-        c_valid = Signal()
         c_block = Signal(block_layout)
         right_data = [Signal.like(r.data, name=f"right_data_{k}") for k, r in enumerate(reads_r)]
         left_data = [Signal.like(r.data, name=f"left_data_{k}") for k, r in enumerate(reads_l)]
