@@ -1,6 +1,6 @@
 """Feature extraction of one camera: gradient PROM, thinning, segment filter (§4.2, figure 3)."""
 
-from amaranth.hdl import Module, Mux, Signal, signed
+from amaranth.hdl import Cat, Module, Mux, Signal, signed
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
@@ -45,13 +45,17 @@ class FeatureExtractor(wiring.Component):
         The thinned edges of every pixel, for inspection, in raster order like ``o``.
     short : Out(1)
         A frame was cut short: a ``first`` came before its ``width · height`` pixels (high in
-        the cycle of that ``first``). The units go on with the new frame; the pixels of the
-        short one already taken still leave ``o``, then the new frame's ``first``.
+        the cycle of that ``first``). The units go on with the new frame. If the short frame's
+        first output had left ``o`` (it had :attr:`latency` pixels or more), the rest of what
+        was taken of it still leaves ``o``, then the new frame's ``first``; if not, nothing of
+        it leaves ``o`` (its ``first`` would come out late, out of step with the other
+        cameras), as if the frame had been lost.
     stray : Out(1)
         Pixels outside any frame: the first pixel after a frame's last one (or after reset)
         that is not a ``first``; high once per run of such pixels, which the units ignore.
-        When it comes within :attr:`latency` cycles of a frame's last pixel (a frame longer
-        than ``width · height``), it is high before that frame's last output leaves ``o``.
+        When it comes within :attr:`latency` + :attr:`pipeline_cycles` cycles of a frame's
+        last pixel (a frame longer than ``width · height``), it is high before that frame's
+        last output leaves ``o``.
 
     The latency of ``o`` is :attr:`latency` = ``3 · width + 6`` pixels (three rows and six
     pixels) plus :attr:`pipeline_cycles` = 5 clock cycles: pixel ``n`` of a frame leaves
@@ -104,11 +108,13 @@ class FeatureExtractor(wiring.Component):
 
         # The ports of this unit are used first, so that the waveform shows them under their
         # own names (the units' `i` and `o`, used here too, get the `$n` suffixes).
+        dropped = Signal()  # an output of a frame cut short before its first output left
         for port, unit in ((self.o, segments), (self.gradient, gradient), (self.edges, thinning)):
             m.d.comb += [
                 port.payload.data.eq(unit.o.payload.data),
                 port.payload.first.eq(unit.o.payload.first),
-                port.valid.eq(unit.o.valid & unit.o.payload.inside),
+                port.valid.eq(unit.o.valid & unit.o.payload.inside &
+                              (~dropped if port is self.o else 1)),
             ]
         pixel = Signal(8)
         first = Signal()
@@ -146,6 +152,34 @@ class FeatureExtractor(wiring.Component):
                 m.d.sync += [receiving.eq(0), run_out.eq(self.latency)]
         with m.If(step & (run_out != 0) & ~last):
             m.d.sync += run_out.eq(run_out - 1)
+
+        # A frame cut short before its first output has left `o` leaves nothing on `o`: its
+        # `first` would come out when the next frame has begun, out of step with the other
+        # cameras. Each step's output leaves `pipeline_cycles` cycles after it, so the cut is
+        # seen there that much later; the next frame's first output is then `latency` outputs
+        # on, and a `first` from the cut's own output to that one is the cut frame's: it and
+        # the rest of the cut frame are dropped.
+        cut = Signal(self.pipeline_cycles)
+        m.d.sync += cut.eq(Cat(self.short, cut[:-1]))
+        cut_at_o = cut[-1]
+        before_new = Signal(range(self.latency))  # outputs still to come before the new first
+        dropping = Signal()
+        element = segments.o.valid                # one output per step, inside a frame or not
+        after_cut = Signal()
+        stale = Signal()
+        m.d.comb += [
+            after_cut.eq(element & ((before_new != 0) | cut_at_o)),
+            stale.eq(after_cut & segments.o.payload.first),
+            dropped.eq(after_cut & (stale | dropping)),
+        ]
+        with m.If(cut_at_o):
+            m.d.sync += before_new.eq(self.latency - 1)
+        with m.Elif(element & (before_new != 0)):
+            m.d.sync += before_new.eq(before_new - 1)
+        with m.If(stale):
+            m.d.sync += dropping.eq(1)
+        with m.If(element & (before_new == 1) & ~cut_at_o):
+            m.d.sync += dropping.eq(0)
 
         m.d.comb += [
             gradient.i.valid.eq(step),
