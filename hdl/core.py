@@ -63,12 +63,14 @@ class StereoCore(wiring.Component):
 
     - *A frame cut short* (a camera's ``first`` before its ``width · height`` pixels: a
       glitch, a camera reset) and *a frame too long* (pixels after its last one, within
-      the feature extractors' latency of it): ``errors.short`` / ``errors.stray`` of that
-      camera pulse. If the core had taken the frame, its map still leaves ``o`` whole and
-      ``done`` comes with ``fault`` high and a zero ``result`` (no distance); the next whole
-      frame the core takes is processed as if nothing had happened. A frame cut so short
-      that its ``first`` never leaves the feature extractor counts as a missing frame.
-      (A cut is known only when the camera's next frame starts, so ``done`` comes then.)
+      ``3W + 11`` cycles of it: the feature extractor's latency and pipeline):
+      ``errors.short`` / ``errors.stray`` of that camera pulse. If the core had taken the
+      frame, its map still leaves ``o`` whole and ``done`` comes with ``fault`` high and a
+      zero ``result`` (no distance); the next whole frame the core takes is processed as if
+      nothing had happened. A cut is known when the camera's next frame starts, or when the
+      other two have started it ``max_camera_skew`` cycles before (a camera that stops
+      mid-frame), so ``done`` comes then. A frame cut before ``3W + 6`` pixels leaves
+      nothing of itself in its feature extractor's output and counts as a missing frame.
     - *Stray pixels* long after a frame (or after reset, the rest of a frame under way):
       ``errors.stray`` pulses once; they are ignored and spoil nothing.
     - *Cameras out of step* (a camera's frame starts more than ``max_camera_skew`` cycles

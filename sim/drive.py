@@ -84,7 +84,8 @@ async def stream_put(ctx, stream, elements, gaps=None):
     for k, element in enumerate(elements):
         if gaps is not None and k < len(gaps) and gaps[k]:
             ctx.set(stream.valid, 0)
-            await ctx.tick().repeat(int(gaps[k]))
+            for _ in range(int(gaps[k])):
+                await ctx.tick()     # (`repeat` would raise at a reset of the domain)
         ctx.set(stream.valid, 1)
         ctx.set(Value.cast(stream.payload), element)
         await ctx.tick()
@@ -388,7 +389,8 @@ def run_core(config, triplets, *, gaps=0.0, stalls=0.0, seed=0, wait_ready=True,
         before), whatever the core is doing.
     resets : sequence of int
         Cycles in which the core's reset is asserted (for one cycle each). A frame whose
-        ``done`` a reset prevents is not returned.
+        ``done`` a reset prevents is not returned; one whose histogram read-out a reset cut
+        has ``histogram`` None.
     events : list, optional
         Receives ``(cycle, name)`` for every error pulse of :attr:`StereoCore.errors`:
         ``"short.<camera>"``, ``"stray.<camera>"``, ``"skew"``.
@@ -434,12 +436,15 @@ def run_core(config, triplets, *, gaps=0.0, stalls=0.0, seed=0, wait_ready=True,
 
         async def run(ctx):
             if streams is not None:
+                now = 0              # this testbench's own count of cycles
                 for n, elements in enumerate(streams[camera]):
                     begin = n * slot_cycles + offsets.get(camera, 0)
-                    while clock[0] < begin:
+                    for _ in range(begin - now):
                         await ctx.tick()     # (`repeat` would raise at a reset)
-                    await stream_put(ctx, port, elements,
-                                     camera_gaps(len(elements), gaps, seed, n, k))
+                    now = max(now, begin)
+                    pattern = camera_gaps(len(elements), gaps, seed, n, k)
+                    await stream_put(ctx, port, elements, pattern)
+                    now += len(elements) + int(pattern[:len(elements)].sum())
             for n, triplet in enumerate(triplets if streams is None else ()):
                 if wait_ready and not ctx.get(core.ready):
                     await ctx.tick().until(core.ready)
@@ -476,6 +481,7 @@ def run_core(config, triplets, *, gaps=0.0, stalls=0.0, seed=0, wait_ready=True,
                                          for name in latest_fields}
             after_done = done
             if done:
+                histograms.append([])    # filled by the read-out after `done`
                 results.append({
                     "nearest_disparity": int(result.nearest_disparity),
                     "found": bool(result.found),
@@ -487,9 +493,7 @@ def run_core(config, triplets, *, gaps=0.0, stalls=0.0, seed=0, wait_ready=True,
     async def histogram_consumer(ctx):
         async for _, _, valid, payload in ctx.tick().sample(core.histogram.valid,
                                                             core.histogram.payload):
-            if valid:
-                if payload.first:
-                    histograms.append([])
+            if valid and histograms:
                 histograms[-1].append(int(payload.count))
 
     def feature_consumer(camera, port):
@@ -558,7 +562,8 @@ def run_core(config, triplets, *, gaps=0.0, stalls=0.0, seed=0, wait_ready=True,
             "frame": number,
             "disparity": disparity,
             "multi": multi,
-            "histogram": np.array(histograms[k], dtype=np.int64),
+            "histogram": (np.array(histograms[k], dtype=np.int64)
+                          if len(histograms[k]) == config.max_disparity + 1 else None),
             "result": {name: value for name, value in results[k].items()
                        if name not in ("fault", "latest")},
             "fault": results[k]["fault"],
