@@ -62,8 +62,12 @@ def assert_good_or_flagged(config, frames, triplets, bad):
 
 @pytest.fixture(scope="module")
 def triplets(small_images):
-    """Four frames of three kinds; the road scene has a vehicle the post filter finds."""
-    return [small_images[k] for k in ("road", "tsukuba", "road", "random")]
+    """Five different frames (so that a frame matched with another's images shows); the
+    post filter finds something in each."""
+    rng = np.random.default_rng(11)
+    noise = [tuple(rng.integers(0, 256, (SMALL.height, SMALL.width), dtype=np.uint8)
+                   for _ in range(3)) for _ in range(2)]
+    return [small_images[k] for k in ("road", "tsukuba", "random")] + noise
 
 
 @pytest.mark.parametrize("config, stalls", [(SMALL, 0.0), (OVERLAP, 0.5)],
@@ -106,21 +110,38 @@ def test_stray_pixels_long_after_a_frame_are_flagged_but_spoil_no_frame(triplets
         return [0] * 10 + sent if (n, camera) == (2, "right") else sent
 
     frames, events = run(SMALL, triplets, stray)
-    assert [f["frame"] for f in frames] == [1, 2, 3, 4]
+    assert [f["frame"] for f in frames] == [1, 2, 3, 4, 5]
     assert_good_or_flagged(SMALL, frames, triplets, bad=set())
     assert events == ["stray.right"]
 
 
-def test_a_camera_reset_is_flagged_and_never_matched(triplets):
-    # The centre camera sends ten pixels of its second frame (it is reset), then goes on.
+@pytest.mark.parametrize("pixels", [10, 60, 90, 3 * SMALL.width + 6])
+def test_a_frame_cut_before_it_leaves_the_extractor_is_a_missing_frame(triplets, pixels):
+    # The centre camera sends a few pixels of its second frame (it is reset), then goes on.
+    # Up to the extractor's latency (3W + 6) nothing of the frame reaches the matcher: frame 2
+    # is never matched, and the frames after it keep their numbers.
     def reset(n, camera, sent):
-        return sent[:10] if (n, camera) == (1, "center") else sent
+        return sent[:pixels] if (n, camera) == (1, "center") else sent
 
     frames, events = run(SMALL, triplets, reset)
     numbers = [f["frame"] for f in frames]
-    assert 1 in numbers and 2 not in numbers and len(numbers) >= 2
+    assert numbers[0] == 1 and 2 not in numbers and len(numbers) >= 3
     assert_good_or_flagged(SMALL, frames, triplets, bad=set())
-    assert "short.center" in events and "skew" in events
+    assert events.count("short.center") == 1 and events.count("skew") == 1
+
+
+def test_a_camera_that_stops_mid_frame_does_not_stop_the_core(triplets):
+    # The centre camera stops in its second frame and is silent for the third; it comes back
+    # for the fourth. The second frame ends when the others begin the third: flagged.
+    def stop(n, camera, sent):
+        if camera != "center" or n not in (1, 2):
+            return sent
+        return sent[:400] if n == 1 else []
+
+    frames, events = run(SMALL, triplets, stop)
+    assert [f["frame"] for f in frames][:2] == [1, 2] and frames[-1]["frame"] >= 4
+    assert_good_or_flagged(SMALL, frames, triplets, bad={2})
+    assert 3 not in [f["frame"] for f in frames] and events.count("skew") >= 1
 
 
 @pytest.mark.parametrize("config", [SMALL, OVERLAP], ids=["32x24", "32x24-overlap"])
@@ -135,8 +156,21 @@ def test_a_missing_frame_is_flagged_and_the_numbering_holds(config, triplets):
     assert numbers[0] == 1 and 2 not in numbers and 3 in numbers
     assert_good_or_flagged(config, frames, triplets, bad=set())
     assert events.count("skew") == 1
-    after = frames[numbers.index(3)]["latest"]    # the road scene of frame 3 is found
+    after = frames[numbers.index(3)]["latest"]    # something is found in frame 3
     assert after["valid"] and after["frame"] == 3 and after["age"] == 0
+
+
+def test_overlapping_frames_at_the_cameras_pace_with_gaps_and_back_pressure(triplets):
+    # Cameras a frame period apart (no slack), P = 2, gaps and back-pressure: with H / lanes
+    # odd, a new frame's first row group shares a result bank with the last frame's last
+    # (found by a review: it was written before that one had left).
+    config = SMALL.replace(parallel_disparities=2, overlap_frames=True)
+    events = []
+    frames = run_core(config, [], streams=camera_streams(triplets),
+                      slot_cycles=frame_period_cycles(config), gaps=0.1, stalls=0.3, seed=4,
+                      events=events, max_cycles=20 * SLOT)
+    assert len(frames) >= 3 and events == []
+    assert_good_or_flagged(config, frames, triplets, bad=set())
 
 
 @pytest.mark.parametrize("late, taken", [(200, True), (SMALL.max_camera_skew + 1, False)],
@@ -144,7 +178,7 @@ def test_a_missing_frame_is_flagged_and_the_numbering_holds(config, triplets):
 def test_cameras_out_of_step(triplets, late, taken):
     frames, events = run(SMALL, triplets, offsets={"left": 0, "center": late, "right": 30})
     if taken:
-        assert [f["frame"] for f in frames] == [1, 2, 3, 4] and "skew" not in events
+        assert [f["frame"] for f in frames] == [1, 2, 3, 4, 5] and "skew" not in events
     else:
         # (The late camera's `first` may also begin a frame of its own, which fails too.)
         assert frames == [] and events.count("skew") >= len(triplets)
@@ -156,7 +190,7 @@ def test_after_a_reset_the_next_frame_is_correct(triplets, when):
     # A reset during the second frame (while its pixels arrive, or while it is matched): the
     # frames after it are numbered from 1 again and equal the model of their images.
     frames, events = run(SMALL, triplets, resets=[SLOT + when])
-    assert [f["frame"] for f in frames] == [1, 1, 2]
+    assert [f["frame"] for f in frames] == [1, 1, 2, 3]
     for frame, triplet in zip(frames, [triplets[0], *triplets[2:]]):
         assert not frame["fault"]
         assert_frame_equals_model(SMALL, frame, triplet)
