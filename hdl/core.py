@@ -6,8 +6,7 @@ from amaranth.lib.wiring import In, Out
 
 from .config import require_config
 from .feature_extractor import FeatureExtractor
-from .matcher import CAMERA_FLAGS, FRAME_BITS, Matcher, match_layout
-from .matcher import cycles_per_frame as matcher_cycles_per_frame
+from .matcher import CAMERA_FLAGS, FRAME_BITS, Matcher, group_schedule, match_layout
 from .post_filter import PostFilter, histogram_layout, result_layout
 from .raster import input_layout, raster_signature
 
@@ -35,8 +34,9 @@ def map_cycles_per_frame(config):
     """:attr:`StereoCore.map_cycles_per_frame` of ``config``."""
     latency = 3 * config.width + 6     # FeatureExtractor.latency
     pipeline = 5                       # FeatureExtractor.pipeline_cycles
-    return (config.lanes * config.width + latency + pipeline + 3 +
-            matcher_cycles_per_frame(config))
+    group = config.lanes * config.width
+    arrivals = [g * group for g in range(config.height // config.lanes)]
+    return group + latency + pipeline + 3 + group_schedule(config, arrivals)
 
 
 class StereoCore(wiring.Component):
@@ -158,11 +158,11 @@ class StereoCore(wiring.Component):
         extractors (``lanes · W`` pixels, :attr:`FeatureExtractor.latency` and its
         ``pipeline_cycles``, one more for the centre's widening, one for the
         frame stores' write register and one for the matcher's registered count of delivered
-        groups), then
-        :attr:`Matcher.cycles_per_frame`. After the first group the cameras deliver one every
-        ``R = lanes · W`` cycles, and the matcher's pace per group is ``max(S, R)`` (matching,
-        or sending a group out at one pixel a cycle), never faster than the cameras, so the
-        arrival of the later groups never adds to the count.
+        groups), then the matcher's :func:`~trinocular.hdl.matcher.group_schedule` of groups
+        arriving every ``R = lanes · W`` cycles. Its pace per group is ``max(S, R)``
+        (matching, or sending a group out at one pixel a cycle), never faster than the
+        cameras, so when ``S`` and ``R`` differ by three or more this is those cycles and
+        :attr:`Matcher.cycles_per_frame`: the later groups' arrival adds nothing.
         ``done`` follows within :attr:`PostFilter.max_cycles_to_done`.
         """
         return map_cycles_per_frame(self._config)

@@ -8,7 +8,7 @@ from .config import require_config
 from .raster import EDGE_LAYOUT, input_layout, raster_signature
 
 __all__ = ["Matcher", "match_layout", "column_disparities", "matching_cycles_per_group",
-           "cycles_per_frame"]
+           "group_schedule", "cycles_per_frame"]
 
 #: Frame numbers wrap at this many bits.
 FRAME_BITS = 8
@@ -41,11 +41,39 @@ def matching_cycles_per_group(config):
     return sum(-(-column_disparities(config, x) // p) for x in range(config.width))
 
 
-def cycles_per_frame(config):
-    """``S + (G − 1) · max(S, R) + R + 6``: :attr:`Matcher.cycles_per_frame`."""
+def group_schedule(config, arrivals):
+    """Cycles from the first cycle of matching to a frame's last output (inclusive), for row
+    groups that can be matched from ``arrivals[g]`` cycles on (``o`` always ready).
+
+    The matcher's rules, cycle for cycle: group ``g``'s matching (``S`` cycles) starts once it
+    has arrived, group ``g − 1``'s matching is through, and the result bank it shares with
+    group ``g − 2`` has been read out (the cycle after that group's last read); a bank is full
+    three cycles after the last matching cycle of its group (stages A, B, C); its ``R`` pixels
+    are read one a cycle once it is full and the group before has been read; the last read
+    leaves ``o`` three cycles later (the word and output registers). When ``S`` and ``R``
+    differ by three or more this is ``S + (G − 1) · max(S, R) + R + 6`` for groups all there
+    (:func:`cycles_per_frame`); closer, the banks hold the matching back (found by fuzzing).
+    """
     s = matching_cycles_per_group(config)
     r = config.lanes * config.width
-    return s + (config.height // config.lanes - 1) * max(s, r) + r + 6
+    match_start, read_end = [], []
+    for g, arrival in enumerate(arrivals):
+        start = arrival
+        if g >= 1:
+            start = max(start, match_start[g - 1] + s)
+        if g >= 2:
+            start = max(start, read_end[g - 2] + 1)
+        match_start.append(start)
+        read = start + s + 3                        # the bank is full
+        if g >= 1:
+            read = max(read, read_end[g - 1] + 1)
+        read_end.append(read + r - 1)
+    return read_end[-1] + 3 + 1 - arrivals[0]
+
+
+def cycles_per_frame(config):
+    """:attr:`Matcher.cycles_per_frame`: :func:`group_schedule` with every group there."""
+    return group_schedule(config, [0] * (config.height // config.lanes))
 
 
 def _first_hit(hits, disparities):
@@ -378,9 +406,10 @@ class Matcher(wiring.Component):
 
         With the features stored and ``o`` always ready: each group is matched in ``S`` cycles
         and leaves in ``R = lanes · W``; a group's matching waits for the bank of the group two
-        before it to be emptied, so the frame takes ``S + (G − 1) · max(S, R) + R + 6``
-        (one cycle each for the read addresses, the frame stores' read and the register after
-        it, the bank read, the word register and the output register).
+        before it to be emptied (:func:`group_schedule`), so the frame takes
+        ``S + (G − 1) · max(S, R) + R + 6`` when ``|S − R| >= 3`` (one cycle each for the read
+        addresses, the frame stores' read and the register after it, the bank read, the word
+        register and the output register), a few cycles more per group when closer.
         """
         return cycles_per_frame(self._config)
 

@@ -66,11 +66,14 @@ class SegmentFilter(wiring.Component):
     Raises
     ------
     TypeError
-        The frame size or ``min_pixels`` is not an integer in range.
+        The frame size or ``min_pixels`` is not an integer in range (frames of fewer than
+        three rows would be shorter than the latency, and frames back to back would be lost:
+        found by fuzzing).
     """
 
     def __init__(self, width, height, min_pixels):
-        check_size(width, height, min_width=3, min_height=1)
+        # A frame must be at least `latency` elements long (RasterTracker): three rows.
+        check_size(width, height, min_width=3, min_height=3)
         if isinstance(min_pixels, bool) or not isinstance(min_pixels, int) or not (
                 1 <= min_pixels <= 5):
             raise TypeError(

@@ -181,8 +181,9 @@ def test_core_equals_the_model(config, data, gaps, stalls, seed):
         assert_frame_equals_model(config, frame, frames[frame["frame"] - 1])
 
 
-#: Found by the property below: S = R (a row group matched in as many cycles as it arrives in)
-#: makes the last map pixel 6 cycles later than `map_cycles_per_frame`.
+#: Found by the property below: with S = R (a row group matched in as many cycles as it arrives
+#: in) the last map pixel came 6 cycles later than the closed formula said; the result banks
+#: hold the matching back, which `group_schedule` now follows.
 S_EQUALS_R = StereoConfig(width=16, height=5, max_disparity=0, lanes=1, min_disparity=0)
 
 
@@ -201,13 +202,13 @@ def test_core_map_cycles_are_the_documented_formula(config, seed):
 
 
 @fuzz(40)
-# Found by this property: frames of one or two rows back to back (fewer pixels than the
-# latency) lose every frame after the first.
-@example(width=3, height=1, min_pixels=1, frames=2, gaps=0.0, seed=0)
-@given(width=st.integers(3, 40), height=st.integers(1, 24), min_pixels=st.integers(1, 5),
+# This property found that frames of one or two rows back to back (fewer pixels than the
+# latency) lost every frame after the first; SegmentFilter now takes three rows or more.
+@example(width=3, height=3, min_pixels=1, frames=2, gaps=0.0, seed=0)  # the smallest frames
+@given(width=st.integers(3, 40), height=st.integers(3, 24), min_pixels=st.integers(1, 5),
        frames=st.integers(1, 3), gaps=gap_probabilities, seed=seeds)
 def test_segment_filter_equals_the_model(width, height, min_pixels, frames, gaps, seed):
-    # Sizes down to what SegmentFilter accepts (3 x 1), below StereoConfig's 8 x 5.
+    # Sizes down to what SegmentFilter accepts (3 x 3), below StereoConfig's 8 x 5.
     rng = np.random.default_rng(seed)
     density = rng.choice([0.05, 0.2, 0.4, 0.7])
     pairs = [(rng.random((height, width)) < density, rng.random((height, width)) < density)

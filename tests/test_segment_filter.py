@@ -77,5 +77,5 @@ def test_min_pixels_is_checked():
 
 
 def test_height_is_checked():
-    with pytest.raises(TypeError, match=r"^Frame height must be an integer of at least 1, not 0$"):
-        SegmentFilter(32, 0, 4)
+    with pytest.raises(TypeError, match=r"^Frame height must be an integer of at least 3, not 2$"):
+        SegmentFilter(32, 2, 4)
