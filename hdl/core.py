@@ -36,7 +36,7 @@ def map_cycles_per_frame(config):
     pipeline = 5                       # FeatureExtractor.pipeline_cycles
     group = config.lanes * config.width
     arrivals = [g * group for g in range(config.height // config.lanes)]
-    return group + latency + pipeline + 3 + group_schedule(config, arrivals)
+    return group + latency + pipeline + 4 + group_schedule(config, arrivals)
 
 
 class StereoCore(wiring.Component):
@@ -156,10 +156,11 @@ class StereoCore(wiring.Component):
 
         For cameras without gaps and ``o`` always ready: the first row group through the
         extractors (``lanes · W`` pixels, :attr:`FeatureExtractor.latency` and its
-        ``pipeline_cycles``, one more for the centre's widening, one for the
-        frame stores' write register and one for the matcher's registered count of delivered
-        groups), then the matcher's :func:`~trinocular.hdl.matcher.group_schedule` of groups
-        arriving every ``R = lanes · W`` cycles. Its pace per group is ``max(S, R)``
+        ``pipeline_cycles``, one for the matcher's input register, one more for the centre's
+        widening, one for the frame stores' write register and one for the matcher's
+        registered count of delivered groups), then the matcher's
+        :func:`~trinocular.hdl.matcher.group_schedule` of groups arriving every
+        ``R = lanes · W`` cycles. Its pace per group is ``max(S, R)``
         (matching, or sending a group out at one pixel a cycle), never faster than the
         cameras, so when ``S`` and ``R`` differ by three or more this is those cycles and
         :attr:`Matcher.cycles_per_frame`: the later groups' arrival adds nothing.

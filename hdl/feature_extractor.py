@@ -163,19 +163,20 @@ class FeatureExtractor(wiring.Component):
         m.d.sync += cut.eq(Cat(self.short, cut[:-1]))
         cut_at_o = cut[-1]
         before_new = Signal(range(self.latency))  # outputs still to come before the new first
+        counting = Signal()                       # before_new != 0, from a register (timing)
         dropping = Signal()
         element = segments.o.valid                # one output per step, inside a frame or not
         after_cut = Signal()
         stale = Signal()
         m.d.comb += [
-            after_cut.eq(element & ((before_new != 0) | cut_at_o)),
+            after_cut.eq(element & (counting | cut_at_o)),
             stale.eq(after_cut & segments.o.payload.first),
             dropped.eq(after_cut & (stale | dropping)),
         ]
         with m.If(cut_at_o):
-            m.d.sync += before_new.eq(self.latency - 1)
-        with m.Elif(element & (before_new != 0)):
-            m.d.sync += before_new.eq(before_new - 1)
+            m.d.sync += [before_new.eq(self.latency - 1), counting.eq(1)]
+        with m.Elif(element & counting):
+            m.d.sync += [before_new.eq(before_new - 1), counting.eq(before_new != 1)]
         with m.If(stale):
             m.d.sync += dropping.eq(1)
         with m.If(element & (before_new == 1) & ~cut_at_o):

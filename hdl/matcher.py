@@ -64,7 +64,7 @@ def group_schedule(config, arrivals):
         if g >= 2:
             start = max(start, read_end[g - 2] + 1)
         match_start.append(start)
-        read = start + s + 3                        # the bank is full
+        read = start + s + 4                        # the bank is full
         if g >= 1:
             read = max(read, read_end[g - 1] + 1)
         read_end.append(read + r - 1)
@@ -433,11 +433,14 @@ class Matcher(wiring.Component):
             "center": _Store(c, widen=True, read_ports=1, gated=c.overlap_frames),
             "right": _Store(c, widen=False, read_ports=p, gated=c.overlap_frames),
         }
+        # The segment streams (and `stray`) are registered on the way in, so that the frame
+        # control below starts from flip-flops, not from the feature extractors' logic.
         for name, store in stores.items():
             m.submodules[f"{name}_store"] = store
-            m.d.comb += [
-                store.i.valid.eq(getattr(self, name).valid),
-                store.i.payload.eq(getattr(self, name).payload),
+            port = getattr(self, name)
+            m.d.sync += [
+                store.i.valid.eq(port.valid),
+                store.i.payload.eq(port.payload),
                 store.stray.eq(self.stray[name]),
             ]
 
@@ -454,7 +457,7 @@ class Matcher(wiring.Component):
         taken = {name: Signal(name=f"taken_{name}") for name in stores}
         took = Signal()                # all three have taken the frame: it is in flight
         m.d.comb += took.eq(armed & taken["left"] & taken["center"] & taken["right"])
-        ports = [getattr(self, name) for name in stores]
+        ports = [store.i for store in stores.values()]
 
         # --- frame starts: the three cameras' `first`s, gathered -----------------------------
         # A frame starts with the first camera's `first`; the other two must start theirs
@@ -561,8 +564,9 @@ class Matcher(wiring.Component):
         # group goes to the same bank when H / lanes is odd (found by a review, at P = 2).
         a_valid = Signal()
         b_valid = Signal()
+        b2_valid = Signal()
         c_valid = Signal()
-        m.d.comb += start.eq(~running & ~a_valid & ~b_valid & ~c_valid &
+        m.d.comb += start.eq(~running & ~a_valid & ~b_valid & ~b2_valid & ~c_valid &
                              ((to_match != 0) | took) & ~dropped)
         finished = Signal()            # the last pixel of a frame has left `o`
         gone = Signal()                # ... after all three had taken it
@@ -698,22 +702,27 @@ class Matcher(wiring.Component):
         with m.If(go & (top < p) & (x == width - 1) & (group == groups - 1)):
             m.d.sync += running.eq(0)
 
-        # Stage C: stage B's view and the reads registered once more (a block RAM's
-        # clock-to-output time leaves no room for the gates in the same cycle).
+        # Stages B2 and C: stage B's view and the reads registered twice more: a block RAM's
+        # clock-to-output time leaves no room for the gates in the same cycle, nor for a
+        # route across the chip (the P copies of the side stores spread over it), so each
+        # read lands in flip-flops that can sit beside its block RAM, then in those of the
+        # gates.
+        b2_block = Signal(block_layout)
         c_block = Signal(block_layout)
-        right_data = [Signal.like(r.data, name=f"right_data_{k}") for k, r in enumerate(reads_r)]
-        left_data = [Signal.like(r.data, name=f"left_data_{k}") for k, r in enumerate(reads_l)]
-        centre_data = Signal.like(read_c.data)
-        m.d.sync += c_valid.eq(b_valid)
+        m.d.sync += [b2_valid.eq(b_valid), c_valid.eq(b2_valid)]
         with m.If(b_valid):
-            m.d.sync += c_block.eq(b_block)
+            m.d.sync += b2_block.eq(b_block)
+        with m.If(b2_valid):
+            m.d.sync += c_block.eq(b2_block)
         # The reads are taken in every cycle (plain flip-flops: no enable logic between the
         # block RAM and them); stage C looks at them only when c_valid.
-        m.d.sync += [
-            *[rd.eq(r.data) for rd, r in zip(right_data, reads_r)],
-            *[ld.eq(r.data) for ld, r in zip(left_data, reads_l)],
-            centre_data.eq(read_c.data),
-        ]
+        reads = [*reads_r, *reads_l, read_c]
+        landed = [Signal.like(r.data, name=f"landed_{k}") for k, r in enumerate(reads)]
+        taken_reads = [Signal.like(r.data, name=f"read_{k}") for k, r in enumerate(reads)]
+        m.d.sync += [*[near.eq(r.data) for near, r in zip(landed, reads)],
+                     *[far.eq(near) for far, near in zip(taken_reads, landed)]]
+        right_data, left_data = taken_reads[:p], taken_reads[p:2 * p]
+        centre_data = taken_reads[-1]
 
         # --- stage C: the AND3 gates and the D / V / M registers of the column -------------
         centre = centre_data

@@ -82,16 +82,26 @@ class Thinning(wiring.Component):
 
         m.submodules.tracker = tracker = RasterTracker(self._width, self._height, self.latency)
         m.d.comb += [tracker.step.eq(step), tracker.first.eq(self.i.payload.first)]
-        # Outside the image the neighbour is 0 (the stream wraps to the next row there).
-        l = Mux(tracker.x == 0, 0, left)
-        r = Mux(tracker.x == self._width - 1, 0, right)
+        # Outside the image the neighbour is 0 (the stream wraps to the next row there). Each
+        # comparison is made with the neighbour and with 0 side by side and the border picks
+        # one, so that the position compare is not in series with the magnitude compare.
+        at_left = tracker.x == 0
+        at_right = tracker.x == self._width - 1
+
+        def against(neighbour, border, compare):
+            return Mux(border, compare(centre, 0), compare(centre, neighbour))
+
         t = self._threshold
         m.d.sync += self.o.valid.eq(step)
         with m.If(step):
             m.d.sync += [
                 # §4.2 tie rule: >= on the left, > on the right.
-                self.o.payload.data.pos.eq((centre > t) & (centre >= l) & (centre > r)),
-                self.o.payload.data.neg.eq((centre < -t) & (centre <= l) & (centre < r)),
+                self.o.payload.data.pos.eq(
+                    (centre > t) & against(left, at_left, lambda a, b: a >= b) &
+                    against(right, at_right, lambda a, b: a > b)),
+                self.o.payload.data.neg.eq(
+                    (centre < -t) & against(left, at_left, lambda a, b: a <= b) &
+                    against(right, at_right, lambda a, b: a < b)),
                 self.o.payload.first.eq(tracker.at_first),
                 self.o.payload.inside.eq(tracker.inside),
             ]
