@@ -48,10 +48,10 @@ def group_schedule(config, arrivals):
     The matcher's rules, cycle for cycle: group ``g``'s matching (``S`` cycles) starts once it
     has arrived, group ``g − 1``'s matching is through, and the result bank it shares with
     group ``g − 2`` has been read out (the cycle after that group's last read); a bank is full
-    three cycles after the last matching cycle of its group (stages A, B, C); its ``R`` pixels
+    four cycles after the last matching cycle of its group (stages A, B, B2, C); its ``R`` pixels
     are read one a cycle once it is full and the group before has been read; the last read
     leaves ``o`` three cycles later (the word and output registers). When ``S`` and ``R``
-    differ by three or more this is ``S + (G − 1) · max(S, R) + R + 6`` for groups all there
+    differ by four or more this is ``S + (G − 1) · max(S, R) + R + 7`` for groups all there
     (:func:`cycles_per_frame`); closer, the banks hold the matching back (found by fuzzing).
     """
     s = matching_cycles_per_group(config)
@@ -407,9 +407,9 @@ class Matcher(wiring.Component):
         With the features stored and ``o`` always ready: each group is matched in ``S`` cycles
         and leaves in ``R = lanes · W``; a group's matching waits for the bank of the group two
         before it to be emptied (:func:`group_schedule`), so the frame takes
-        ``S + (G − 1) · max(S, R) + R + 6`` when ``|S − R| >= 3`` (one cycle each for the read
-        addresses, the frame stores' read and the register after it, the bank read, the word
-        register and the output register), a few cycles more per group when closer.
+        ``S + (G − 1) · max(S, R) + R + 7`` when ``|S − R| >= 4`` (one cycle each for the read
+        addresses, the frame stores' read and the two registers after it, the bank read, the
+        word register and the output register), a few cycles more per group when closer.
         """
         return cycles_per_frame(self._config)
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from trinocular.hdl.config import StereoConfig
-from trinocular.hdl.matcher import Matcher
+from trinocular.hdl.matcher import Matcher, matching_cycles_per_group
 from trinocular.sim import model
 from trinocular.sim.drive import run_matcher
 
@@ -105,6 +105,20 @@ def test_cycles_per_frame_are_the_documented_formula(config):
     assert dut.matching_cycles_per_group == s
     assert busy == dut.matching_cycles_per_frame == (config.height // config.lanes) * s
     assert span == dut.cycles_per_frame
+
+
+@pytest.mark.parametrize("config", [SMALL, WIDE, StereoConfig(),
+                                    StereoConfig(parallel_disparities=8),
+                                    StereoConfig(width=640, height=480)],
+                         ids=["32x24", "64x32", "256x256", "256x256-p8", "640x480"])
+def test_the_schedule_is_the_closed_formula_when_s_and_r_are_apart(config):
+    # The group-by-group schedule (what the simulations measure) against the closed formula,
+    # which holds when the banks do not hold the matching back.
+    s = matching_cycles_per_group(config)
+    r = config.lanes * config.width
+    assert abs(s - r) >= 4
+    groups = config.height // config.lanes
+    assert Matcher(config).cycles_per_frame == s + (groups - 1) * max(s, r) + r + 7
 
 
 def test_the_papers_cycle_count():
