@@ -139,6 +139,10 @@ class SceneSpec:
         the asphalt.
     camera_height_m : float
         Height of the three cameras above the road, from 0.3 to 5 m.
+    noise_frame : int
+        Which frame of a sequence the sensor noise belongs to: the frames of one sequence share
+        the seed (textures, shades, phases) but need noise of their own. 0 is the noise of a
+        single scene.
 
     Raises
     ------
@@ -157,6 +161,7 @@ class SceneSpec:
     noise_sigma: float = 2.0
     lead_offset_m: float = 0.0
     camera_height_m: float = 1.2
+    noise_frame: int = 0
 
     def __post_init__(self):
         _check_distance("lead_distance_m", self.lead_distance_m)
@@ -164,6 +169,10 @@ class SceneSpec:
         if (isinstance(self.seed, bool) or not isinstance(self.seed, numbers.Integral) or
                 self.seed < 0):
             raise TypeError(f"seed must be a non-negative integer, not {self.seed!r}")
+        if (isinstance(self.noise_frame, bool) or
+                not isinstance(self.noise_frame, numbers.Integral) or self.noise_frame < 0):
+            raise TypeError(f"noise_frame must be a non-negative integer, not "
+                            f"{self.noise_frame!r}")
         if not _is_real(self.illumination) or not self.illumination > 0:
             raise TypeError(f"illumination must be a positive number, not {self.illumination!r}")
         if not self.illumination <= _MAX_ILLUMINATION:
@@ -543,6 +552,8 @@ def _build(config, spec):
     """The objects of the scene, the sensor-noise generators and the derived random choices."""
     root = np.random.SeedSequence(spec.seed)
     scene_seq, *noise_seqs = root.spawn(4)
+    if spec.noise_frame:    # frame 0 keeps the noise single scenes always had
+        noise_seqs = np.random.SeedSequence((spec.seed, spec.noise_frame)).spawn(3)
     rng = np.random.default_rng(scene_seq)
     seed_key = int(rng.integers(0, 1 << 63))
     dash_phase = float(rng.uniform(0, _DASH_PERIOD))
@@ -702,11 +713,12 @@ def render_scene(config, spec=SceneSpec()):
                  labels=labels, truth=truth)
 
 
-def write_scene(scene, out_dir):
+def write_scene(scene, out_dir, *, maps=True):
     """Write a scene to a directory, creating it and its parents as needed.
 
     Writes ``left.png``, ``center.png`` and ``right.png`` (8-bit gray), ``truth.json`` (indent
-    2), ``truth_disparity.npy`` (``float32``) and ``truth_labels.npy`` (``uint8``).
+    2) and, with ``maps``, ``truth_disparity.npy`` (``float32``) and ``truth_labels.npy``
+    (``uint8``).
 
     Parameters
     ----------
@@ -714,6 +726,9 @@ def write_scene(scene, out_dir):
         What :func:`render_scene` returned.
     out_dir : str or os.PathLike
         The directory.
+    maps : bool
+        Also write the two ground-truth maps (a sequence leaves them out: 320 kB a frame at
+        256 × 256).
 
     Raises
     ------
@@ -727,5 +742,6 @@ def write_scene(scene, out_dir):
         if not cv2.imwrite(str(path), np.ascontiguousarray(getattr(scene, name))):
             raise OSError(f"could not write {path}")
     (out / "truth.json").write_text(json.dumps(scene.truth, indent=2) + "\n")
-    np.save(out / "truth_disparity.npy", scene.disparity)
-    np.save(out / "truth_labels.npy", scene.labels)
+    if maps:
+        np.save(out / "truth_disparity.npy", scene.disparity)
+        np.save(out / "truth_labels.npy", scene.labels)
