@@ -1,0 +1,110 @@
+"""Measure the tracker (`trinocular.sim.track`) on rendered sequences: the figures in the README.
+
+Renders each scenario at 256 × 256 (the paper's cameras, 10 frames/s), runs every frame through
+the numpy model, tracks the disparities and prints, per scenario and seed:
+
+* approach / braking: the largest closing-speed error and relative time-to-collision error from
+  frame ``--settle`` on (the frames before are the filter's convergence);
+* constant: the largest speed the tracker makes up for a gap that does not change;
+* cut-in: frames from the vehicle entering the lane to a track within 1 px of disparity of it;
+* leave: frames with a speed after the track is dropped, and any time to collision.
+
+``--sweep`` tries other filter constants on the same disparities (rendering is the slow part).
+
+    python scripts/track_accuracy.py [--seeds 3] [--settle 15] [--sweep]
+"""
+
+import argparse
+import itertools
+from concurrent.futures import ProcessPoolExecutor
+
+from trinocular.hdl.config import StereoConfig
+from trinocular.sim import api
+from trinocular.sim.sequence import Motion, render_sequence
+from trinocular.sim.track import TrackerParams, track
+
+CONFIG = StereoConfig()
+SCENARIOS = {
+    "approach 30 m, 5 m/s": (Motion("approach", 30.0, 5.0), 40),
+    "approach 40 m, 10 m/s": (Motion("approach", 40.0, 10.0), 30),
+    "approach 20 m, 2 m/s": (Motion("approach", 20.0, 2.0), 40),
+    "braking 30 m, 3 m/s²": (Motion("braking", 30.0, deceleration_mps2=3.0), 35),
+    "constant 20 m": (Motion("constant", 20.0), 30),
+    "cut-in 20 m": (Motion("cut-in", 20.0), 40),
+    "leave 20 m": (Motion("leave", 20.0), 40),
+}
+
+
+def measure(name, seed):
+    """(disparities, truths) of one scenario and seed."""
+    from trinocular.sim.scene import SceneSpec
+
+    motion, frames = SCENARIOS[name]
+    disparities, truths = [], []
+    for _, scene in render_sequence(CONFIG, motion, frames, SceneSpec(seed=seed)):
+        result = api.run(CONFIG, scene.left, scene.center, scene.right, backend="numpy")
+        disparities.append(result.nearest_disparity if result.found else None)
+        truths.append(scene.truth)
+    return disparities, truths
+
+
+def figures(name, disparities, truths, params, settle):
+    """The scenario's figures as a dict (see the module docstring)."""
+    estimates = track(disparities, CONFIG.distance_scale_m, params)
+    kind = SCENARIOS[name][0].kind
+    pairs = list(zip(estimates, truths))
+    if kind in ("approach", "braking"):
+        later = pairs[settle:]
+        speed = max(abs((e.speed_mps if e.speed_mps is not None else 0) - t["true_speed_mps"])
+                    for e, t in later)
+        ttc = max(abs((e.ttc_s or 0) - z / v) / (z / v) for e, t in later
+                  for z, v in [(t["true_distance_m"], t["true_speed_mps"])] if v > 0)
+        gap = max(abs(e.filtered_distance_m - t["true_distance_m"]) / t["true_distance_m"]
+                  for e, t in later if e.filtered_distance_m is not None)
+        return {"speed_err_mps": speed, "ttc_err": ttc, "gap_err": gap}
+    if kind == "constant":
+        return {"false_speed_mps": max(abs(e.speed_mps or 0) for e, _ in pairs),
+                "ttc_frames": sum(e.ttc_s is not None for e, _ in pairs)}
+    if kind == "cut-in":
+        enter = next(k for k, (_, t) in enumerate(pairs) if t["in_lane"])
+        scale = CONFIG.distance_scale_m
+        locked = next((k for k, (e, t) in enumerate(pairs) if k >= enter and
+                       e.filtered_distance_m is not None and
+                       abs(scale / e.filtered_distance_m - t["lead_disparity"]) <= 1), None)
+        tail = pairs[enter + settle:]
+        return {"enter_frame": enter, "lock_delay": None if locked is None else locked - enter,
+                "speed_err_after_settle": max(abs(e.speed_mps or 0) for e, _ in tail)}
+    last_in = max(k for k, (_, t) in enumerate(pairs) if t["in_lane"])
+    dropped = next((k for k, (e, _) in enumerate(pairs) if k > last_in and e.age is None), None)
+    return {"last_in_lane": last_in, "dropped_at": dropped,
+            "speed_after_drop": sum(e.speed_mps is not None for e, _ in pairs[dropped or 0:]
+                                    if dropped is not None),
+            "ttc_frames": sum(e.ttc_s is not None for e, _ in pairs)}
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=3, help="seeds per scenario (default 3)")
+    parser.add_argument("--settle", type=int, default=15,
+                        help="frames the filter is given to converge (default 15)")
+    parser.add_argument("--sweep", action="store_true", help="also try other filter constants")
+    args = parser.parse_args()
+    jobs = list(itertools.product(SCENARIOS, range(args.seeds)))
+    with ProcessPoolExecutor(2) as pool:
+        data = dict(zip(jobs, pool.map(measure, *zip(*jobs))))
+    candidates = [TrackerParams()]
+    if args.sweep:
+        candidates += [TrackerParams(sigma_disparity_px=sd, sigma_accel_mps2=sa)
+                       for sd in (0.3, 0.5, 0.7, 1.0) for sa in (0.5, 1.0, 2.0, 4.0)]
+    for params in candidates:
+        print(f"sigma_disparity_px {params.sigma_disparity_px}, sigma_accel_mps2 "
+              f"{params.sigma_accel_mps2}, max_age {params.max_age}, settle {args.settle}:")
+        for (name, seed), (disparities, truths) in data.items():
+            found = figures(name, disparities, truths, params, args.settle)
+            text = ", ".join(f"{k} {v:.3f}" if isinstance(v, float) else f"{k} {v}"
+                             for k, v in found.items())
+            print(f"  {name:24} seed {seed}: {text}")
+
+
+if __name__ == "__main__":
+    main()

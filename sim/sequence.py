@@ -1,0 +1,330 @@
+"""Scene sequences: a lead vehicle that moves, rendered frame by frame, and how they are stored.
+
+A :class:`Motion` is the lead vehicle's gap ``Z(t)`` (metres, rear face ahead of the cameras)
+and lateral offset ``X(t)`` (metres, its centre beside the ego lane's) as functions of the time
+``t = k / fps`` of frame ``k``. The kinds:
+
+``constant``
+    ``Z = distance``, in the ego lane.
+``approach``
+    ``Z = distance − v·t``: closing at the constant ``closing_speed`` ``v`` (default 5 m/s).
+``braking``
+    ``Z = distance − v·t − a·t²/2``: the lead brakes at ``deceleration`` ``a`` (default
+    3 m/s²) while the ego vehicle keeps its speed; ``v`` (default 0) is the closing speed at
+    ``t = 0``.
+``cut-in``
+    A vehicle in the right-hand lane (``X = 3.5`` m) changes into the ego lane (``X = 0``),
+    starting at ``manoeuvre_start`` and taking ``manoeuvre_time`` seconds; ``Z = distance −
+    v·t`` (``v`` default 0).
+``leave``
+    The lead vehicle changes out of the ego lane into the right-hand lane, the same way, and
+    so out of the lateral gate of the post filter (``lane_half_width_m``): the core loses it.
+
+A lane change follows ``X = X0 + (X1 − X0)·(1 − cos πs)/2``, ``s`` the fraction of the
+manoeuvre done. The vehicle counts as *in the lane* while its centre is within the ego lane's
+markings, ``|X| < 1.75`` m; the truth of a frame gives its gap and closing speed then, and
+``None`` otherwise (a vehicle in the next lane is not the one cruise control follows).
+
+Only the lead vehicle moves: the road, its markings and the roadside stand still, as if the
+ego vehicle were parked and the lead moved relative to it (what the core measures is the gap
+either way). Each frame has its own sensor noise (``SceneSpec.noise_frame``).
+
+Folder layout
+-------------
+``DIR/frame_0000/``, ``DIR/frame_0001/``, … each with ``left.png``, ``center.png``,
+``right.png`` and ``truth.json`` (a scene's truth plus ``frame``, ``time_s``, ``kind``,
+``lead_offset_m``, ``in_lane``, ``true_distance_m`` and ``true_speed_mps``, closing positive),
+and ``DIR/sequence.json`` (the motion, ``fps``, ``frames`` and the configuration), written last.
+:func:`read_sequence` takes any folder of ``frame_NNNN`` folders numbered from 0 without gaps.
+"""
+
+import json
+import math
+import re
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+from ..hdl.config import StereoConfig
+from .result import InputError
+from .scene import _LANE_WIDTH, SceneSpec, render_scene, write_scene
+
+__all__ = ["KINDS", "Motion", "LeadState", "frame_name", "render_sequence", "write_sequence",
+           "read_sequence", "SequenceFolder"]
+
+#: The motion kinds, in the order ``--sequence`` lists them.
+KINDS = ("constant", "approach", "braking", "cut-in", "leave")
+#: Frames per second of the paper's system (§4.4: ten distance measurements a second).
+DEFAULT_FPS = 10.0
+#: Largest number of frames in a sequence (four-digit folder names).
+MAX_FRAMES = 10000
+
+_IN_LANE = _LANE_WIDTH / 2          # the ego lane's markings at ±1.75 m
+_DEFAULT_CLOSING = {"approach": 5.0}
+_FRAME_DIR = re.compile(r"frame_(\d{4})")
+
+
+def frame_name(k):
+    """The folder name of frame ``k``: ``frame_0007``."""
+    return f"frame_{k:04d}"
+
+
+def _finite(name, value):
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise TypeError(f"{name} must be a finite number, not {value!r}")
+
+
+@dataclass(frozen=True)
+class LeadState:
+    """Where the lead vehicle is at one instant.
+
+    Attributes
+    ----------
+    distance_m : float
+        Gap to its rear face.
+    offset_m : float
+        Lateral offset of its centre from the ego lane's.
+    closing_speed_mps : float
+        ``−dZ/dt``, positive when the gap shrinks.
+    in_lane : bool
+        Its centre is within the ego lane (``|offset| < 1.75`` m).
+    """
+
+    distance_m: float
+    offset_m: float
+    closing_speed_mps: float
+    in_lane: bool
+
+
+@dataclass(frozen=True)
+class Motion:
+    """How the lead vehicle moves; see the module docstring for the kinds.
+
+    Parameters
+    ----------
+    kind : str
+        One of :data:`KINDS`.
+    distance_m : float
+        The gap at ``t = 0`` (default 30 m).
+    closing_speed_mps : float or None
+        Closing speed (positive: the gap shrinks); ``None`` for the kind's default, 5 m/s for
+        ``approach`` and 0 for the others. ``constant`` takes none but 0.
+    deceleration_mps2 : float
+        ``braking`` only: the lead's deceleration, positive (default 3 m/s²).
+    manoeuvre_start_s, manoeuvre_time_s : float
+        ``cut-in`` and ``leave``: when the lane change starts and how long it takes (defaults
+        1 s and 2 s).
+    fps : float
+        Frames per second (default 10, the paper's rate).
+
+    Raises
+    ------
+    TypeError
+        A parameter of the wrong type.
+    ValueError
+        An unknown kind, a rate or time that is not positive, or a closing speed for
+        ``constant``.
+    """
+
+    kind: str = "approach"
+    distance_m: float = 30.0
+    closing_speed_mps: float | None = None
+    deceleration_mps2: float = 3.0
+    manoeuvre_start_s: float = 1.0
+    manoeuvre_time_s: float = 2.0
+    fps: float = DEFAULT_FPS
+
+    def __post_init__(self):
+        if self.kind not in KINDS:
+            raise ValueError(f"kind must be one of {', '.join(KINDS)}, not {self.kind!r}")
+        for name in ("distance_m", "deceleration_mps2", "manoeuvre_start_s",
+                     "manoeuvre_time_s", "fps"):
+            _finite(name, getattr(self, name))
+        if self.closing_speed_mps is not None:
+            _finite("closing_speed_mps", self.closing_speed_mps)
+        for name in ("fps", "manoeuvre_time_s", "deceleration_mps2"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be positive (got {getattr(self, name)!r})")
+        if self.manoeuvre_start_s < 0:
+            raise ValueError(f"manoeuvre_start_s must not be negative "
+                             f"(got {self.manoeuvre_start_s!r})")
+        if self.kind == "constant" and self.closing_speed_mps not in (None, 0, 0.0):
+            raise ValueError("a constant gap has no closing speed (use kind 'approach')")
+
+    @property
+    def closing_speed(self):
+        """The closing speed at ``t = 0`` in m/s, the kind's default filled in."""
+        if self.closing_speed_mps is not None:
+            return float(self.closing_speed_mps)
+        return _DEFAULT_CLOSING.get(self.kind, 0.0)
+
+    def _lane_change(self, t, start_x, end_x):
+        s = min(max((t - self.manoeuvre_start_s) / self.manoeuvre_time_s, 0.0), 1.0)
+        return start_x + (end_x - start_x) * (1 - math.cos(math.pi * s)) / 2
+
+    def at(self, t):
+        """The :class:`LeadState` at time ``t`` seconds."""
+        v = self.closing_speed
+        z, speed, x = self.distance_m - v * t, v, 0.0
+        if self.kind == "braking":
+            z -= self.deceleration_mps2 * t * t / 2
+            speed += self.deceleration_mps2 * t
+        elif self.kind == "cut-in":
+            x = self._lane_change(t, _LANE_WIDTH, 0.0)
+        elif self.kind == "leave":
+            x = self._lane_change(t, 0.0, _LANE_WIDTH)
+        return LeadState(distance_m=z, offset_m=x, closing_speed_mps=speed,
+                         in_lane=abs(x) < _IN_LANE)
+
+    def states(self, frames):
+        """The :class:`LeadState` of frames ``0 … frames − 1``.
+
+        Raises
+        ------
+        ValueError
+            ``frames`` out of 1 … 10000, or a gap that leaves the renderer's 2 … 500 m on a
+            frame (the message names it).
+        """
+        if isinstance(frames, bool) or not isinstance(frames, int) or not \
+                1 <= frames <= MAX_FRAMES:
+            raise ValueError(f"frames must be an integer from 1 to {MAX_FRAMES}, "
+                             f"not {frames!r}")
+        states = [self.at(k / self.fps) for k in range(frames)]
+        for k, state in enumerate(states):
+            if not 2.0 <= state.distance_m <= 500.0:
+                raise ValueError(
+                    f"the gap is {state.distance_m:.2f} m at frame {k} (t = {k / self.fps:g} s), "
+                    f"outside the 2 to 500 m the renderer takes: fewer frames, a longer "
+                    f"start distance or a lower closing speed")
+        return states
+
+    def to_dict(self):
+        return {**asdict(self), "closing_speed_mps": self.closing_speed}
+
+
+def render_sequence(config, motion, frames, spec=None):
+    """Render frames ``0 … frames − 1`` of a motion; yields ``(k, scene)``.
+
+    ``spec`` (a `SceneSpec`, default ``SceneSpec()``) gives everything but the lead vehicle
+    (seed, illumination, second vehicle, roadside, noise); each scene's ``truth`` gains
+    ``frame``, ``time_s``, ``kind``,
+    ``lead_offset_m``, ``in_lane``, ``true_distance_m`` and ``true_speed_mps`` (the last two
+    ``None`` while the vehicle is out of the ego lane).
+
+    Raises
+    ------
+    ValueError
+        As :meth:`Motion.states`, or a lead vehicle the scene cannot take (overlapping the
+        second vehicle).
+    """
+    spec = SceneSpec() if spec is None else spec
+    states = motion.states(frames)
+    specs = [SceneSpec(**{**spec.to_dict(), "lead_distance_m": s.distance_m,
+                          "lead_offset_m": s.offset_m, "noise_frame": k})
+             for k, s in enumerate(states)]
+    for k, (state, frame_spec) in enumerate(zip(states, specs)):
+        scene = render_scene(config, frame_spec)
+        scene.truth.update({
+            "frame": k,
+            "time_s": k / motion.fps,
+            "kind": motion.kind,
+            "lead_offset_m": state.offset_m,
+            "in_lane": state.in_lane,
+            "true_distance_m": state.distance_m if state.in_lane else None,
+            "true_speed_mps": state.closing_speed_mps if state.in_lane else None,
+        })
+        yield k, scene
+
+
+def write_sequence(out_dir, config, motion, frames, spec=None, progress=None):
+    """Render a sequence into ``out_dir`` (the layout of the module docstring).
+
+    ``progress``, if given, is called after each frame. ``sequence.json`` is written last.
+    Returns the ``sequence.json`` dictionary.
+    """
+    spec = SceneSpec() if spec is None else spec
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    for k, scene in render_sequence(config, motion, frames, spec):
+        write_scene(scene, out / frame_name(k), maps=False)
+        if progress is not None:
+            progress()
+    summary = {"frames": frames, "fps": motion.fps, "motion": motion.to_dict(),
+               "spec": spec.to_dict(), "config": config.to_dict()}
+    (out / "sequence.json").write_text(json.dumps(summary, indent=2) + "\n")
+    return summary
+
+
+@dataclass
+class SequenceFolder:
+    """A folder of frames as :func:`read_sequence` found it.
+
+    Attributes
+    ----------
+    path : Path
+    frames : list of Path
+        ``frame_0000`` … in order.
+    summary : dict or None
+        ``sequence.json``, if there is one.
+    """
+
+    path: Path
+    frames: list
+    summary: dict | None
+
+    @property
+    def fps(self):
+        """The frame rate of ``sequence.json``, or ``None``."""
+        return None if self.summary is None else float(self.summary["fps"])
+
+    @property
+    def config(self):
+        """The configuration the frames were rendered with, or ``None``."""
+        if self.summary is None:
+            return None
+        return StereoConfig.from_dict(self.summary["config"])
+
+    def truth(self, k):
+        """Frame ``k``'s ``truth.json``, or ``None`` if it has none."""
+        path = self.frames[k] / "truth.json"
+        if not path.is_file():
+            return None
+        try:
+            return json.loads(path.read_text())
+        except (OSError, ValueError) as exc:
+            raise InputError(f"{path}: not a readable truth.json ({exc})") from None
+
+
+def read_sequence(path):
+    """Find the frames of a sequence folder and check their numbering.
+
+    Raises
+    ------
+    InputError
+        Not a folder, no ``frame_NNNN`` folders in it, numbering that does not run from 0
+        without gaps (the message names the first missing frame), or an unreadable
+        ``sequence.json``.
+    """
+    path = Path(path)
+    if not path.is_dir():
+        what = "no such folder" if not path.exists() else "not a folder"
+        raise InputError(f"{path}: {what}")
+    numbered = sorted((int(m[1]), entry) for entry in path.iterdir()
+                      if entry.is_dir() and (m := _FRAME_DIR.fullmatch(entry.name)))
+    if not numbered:
+        raise InputError(f"{path}: no frame_NNNN folders (write a sequence with "
+                         f"trinocular scene --sequence KIND --out {path})")
+    for expected, (k, _) in enumerate(numbered):
+        if k != expected:
+            raise InputError(f"{path}: {frame_name(expected)} is missing "
+                             f"({len(numbered)} frames found, numbered up to "
+                             f"{frame_name(numbered[-1][0])})")
+    summary = None
+    if (path / "sequence.json").is_file():
+        try:
+            summary = json.loads((path / "sequence.json").read_text())
+            float(summary["fps"])
+            StereoConfig.from_dict(summary["config"])
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            raise InputError(f"{path / 'sequence.json'}: not a readable sequence.json "
+                             f"({exc})") from None
+    return SequenceFolder(path=path, frames=[entry for _, entry in numbered], summary=summary)

@@ -1,0 +1,240 @@
+"""Following the lead vehicle from frame to frame: filtered gap, closing speed, time to collision.
+
+Cruise control acts on how the gap changes, and the core gives one integer disparity ``d`` a
+frame (§4.1), so the gap ``Z = f·B/d`` comes in steps of about ``Z²/(f·B)``: 2 m at 20 m,
+8 m at 40 m with the paper's cameras. :class:`Tracker` smooths it with a two-state Kalman
+filter.
+
+The filter
+----------
+State ``x = (Z, Ż)``, the gap and its rate, with a constant-velocity model: from one
+measurement to the next, ``Δt`` apart (one frame period ``T = 1/fps``, or more after frames
+without one),
+
+    Z ← Z + Δt·Ż,   P ← F P Fᵀ + σa²·[[Δt⁴/4, Δt³/2], [Δt³/2, Δt²]]
+
+(``σa``: the relative acceleration the model allows, ``sigma_accel_mps2``). The measurement
+is ``Z = f·B/d``; its error is a disparity error of ``σd`` pixels (``sigma_disparity_px``:
+the rounding to an integer alone is ``1/√12 ≈ 0.29`` px), which at the gap ``Z`` is
+``σd·Z²/(f·B)`` metres, so the filter trusts near measurements more than far ones; the
+variance uses the predicted gap. A constant closing speed is a straight line in ``Z``, which the
+model follows without lag (filtering the disparity itself would lag: ``d`` is ``1/Z``, curved
+in time). With fixed ``Δt`` and ``R`` this is the steady-state alpha-beta filter; here the gains
+follow the range.
+
+Reported per frame: the filtered gap, the closing speed ``−Ż`` (positive when the gap shrinks)
+once the track has two measurements, and the time to collision ``Z / (−Ż)`` when closing faster
+than ``min_closing_mps``.
+
+Missing frames
+--------------
+A frame where the core finds nothing (or reports a fault) changes nothing: the estimate stays
+that of the last measurement and ``age``, the frames since it, grows. The next measurement is
+predicted over the whole gap. After more than ``max_age`` frames without one the track is
+dropped: gap, speed and time to collision are ``None`` until a vehicle is found again, and a
+new track starts from scratch (its speed comes two measurements later). A measurement further
+from the prediction than ``gate_px + gate_fraction·d`` pixels of disparity is another vehicle
+(one cutting in, or the one behind a vehicle that left) or a stray peak (a pole, a shadow): the
+first such measurement counts as a miss, and a second one in the next frame, near the first,
+starts a new track on it, so a jump is never read as speed.
+"""
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+__all__ = ["TrackerParams", "Estimate", "Tracker", "track"]
+
+
+@dataclass(frozen=True)
+class TrackerParams:
+    """The tracker's constants (defaults measured with ``scripts/track_accuracy.py``).
+
+    Parameters
+    ----------
+    fps : float
+        Frames per second (default 10, the paper's rate).
+    sigma_disparity_px : float
+        Disparity error of one measurement in pixels (default 0.5).
+    sigma_accel_mps2 : float
+        Relative acceleration the constant-velocity model absorbs (default 3 m/s²: less lags
+        braking more, more lets quantisation steps through as speed).
+    init_speed_sigma_mps : float
+        Uncertainty of the speed when a track starts at rest (default 10 m/s).
+    max_age : int
+        Frames without a measurement a track survives (default 5, half a second at 10/s).
+    gate_px, gate_fraction : float
+        A measurement more than ``gate_px + gate_fraction·d`` from the predicted disparity
+        is off the track (defaults 1.5 px and 0.1).
+    min_closing_mps : float
+        Closing speed below which no time to collision is given (default 0.5 m/s).
+    """
+
+    fps: float = 10.0
+    sigma_disparity_px: float = 0.5
+    sigma_accel_mps2: float = 3.0
+    init_speed_sigma_mps: float = 10.0
+    max_age: int = 5
+    gate_px: float = 1.5
+    gate_fraction: float = 0.1
+    min_closing_mps: float = 0.5
+
+    def __post_init__(self):
+        for name in ("fps", "sigma_disparity_px", "sigma_accel_mps2", "init_speed_sigma_mps"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int | float) or \
+                    not math.isfinite(value) or not value > 0:
+                raise ValueError(f"{name} must be a positive number, not {value!r}")
+        for name in ("gate_px", "gate_fraction", "min_closing_mps"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int | float) or \
+                    not math.isfinite(value) or value < 0:
+                raise ValueError(f"{name} must be a non-negative number, not {value!r}")
+        if isinstance(self.max_age, bool) or not isinstance(self.max_age, int) or \
+                self.max_age < 0:
+            raise ValueError(f"max_age must be a non-negative integer, not {self.max_age!r}")
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """What the tracker says after one frame.
+
+    Attributes
+    ----------
+    found : bool
+        The core found a vehicle in this frame (and reported no fault).
+    disparity : int or None
+        Its nearest disparity, ``None`` when not found.
+    distance_m : float or None
+        ``f·B/d`` of this frame's measurement.
+    filtered_distance_m, speed_mps, ttc_s : float or None
+        The track's gap, closing speed (positive: closing; ``None`` until two measurements) and
+        time to collision (``None`` unless closing faster than ``min_closing_mps``); all ``None``
+        without a track.
+    age : int or None
+        Frames since the track's last measurement (0: this frame's); ``None`` without a track.
+    note : str
+        ``"new track"`` (this measurement started one), ``"outlier"`` (a measurement the track
+        did not take: off the prediction, held as a miss), ``"dropped"`` (the track ended this
+        frame: more than ``max_age`` frames without a measurement), ``"outlier, track dropped"``
+        or ``""``.
+    """
+
+    found: bool
+    disparity: int | None
+    distance_m: float | None
+    filtered_distance_m: float | None
+    speed_mps: float | None
+    ttc_s: float | None
+    age: int | None
+    note: str = ""
+
+    def to_dict(self):
+        return asdict(self)
+
+
+class Tracker:
+    """The gap filter of the module docstring, fed one frame at a time.
+
+    Parameters
+    ----------
+    distance_scale_m : float
+        ``f·B`` (``StereoConfig.distance_scale_m``): ``Z = distance_scale_m / d``.
+    params : TrackerParams
+    """
+
+    def __init__(self, distance_scale_m, params=TrackerParams()):
+        if not distance_scale_m > 0:
+            raise ValueError(f"distance_scale_m must be positive, not {distance_scale_m!r}")
+        self.scale = float(distance_scale_m)
+        self.params = params
+        self.x = None           # (Z, Ż) at the last measurement, None without a track
+        self.P = None
+        self.age = 0
+        self.hits = 0
+        self.candidate = None   # the disparity of a measurement the track did not take
+
+    def _r(self, z):
+        sigma = self.params.sigma_disparity_px * z * z / self.scale
+        return sigma * sigma
+
+    def _start(self, z):
+        self.x = np.array([z, 0.0])
+        self.P = np.diag([self._r(z), self.params.init_speed_sigma_mps ** 2])
+        self.age, self.hits = 0, 1
+
+    def _predict(self, dt):
+        f = np.array([[1.0, dt], [0.0, 1.0]])
+        q = self.params.sigma_accel_mps2 ** 2 * np.array(
+            [[dt ** 4 / 4, dt ** 3 / 2], [dt ** 3 / 2, dt ** 2]])
+        return f @ self.x, f @ self.P @ f.T + q
+
+    def _gate(self, predicted_d):
+        return self.params.gate_px + self.params.gate_fraction * predicted_d
+
+    def _miss(self):
+        """One more frame without a measurement; True if that ends the track."""
+        if self.x is None:
+            return False
+        self.age += 1
+        if self.age > self.params.max_age:
+            self.x = self.P = None
+            return True
+        return False
+
+    def update(self, disparity):
+        """Take one frame: the core's nearest disparity, or ``None`` for nothing found or a
+        fault. Returns the frame's :class:`Estimate`."""
+        if disparity is not None and not disparity > 0:
+            raise ValueError(f"disparity must be positive or None, not {disparity!r}")
+        note = ""
+        candidate, self.candidate = self.candidate, None
+        if disparity is None:
+            note = "dropped" if self._miss() else ""
+        else:
+            z = self.scale / disparity
+            if self.x is None:
+                self._start(z)
+                note = "new track"
+            else:
+                x, cov = self._predict((self.age + 1) / self.params.fps)
+                predicted_d = self.scale / x[0] if x[0] > 0 else math.inf
+                if abs(disparity - predicted_d) <= self._gate(predicted_d):
+                    s = cov[0, 0] + self._r(x[0])
+                    gain = cov[:, 0] / s
+                    self.x = x + gain * (z - x[0])
+                    self.P = cov - np.outer(gain, cov[0])
+                    self.age = 0
+                    self.hits += 1
+                elif candidate is not None and abs(disparity - candidate) <= self._gate(
+                        candidate):
+                    # A second measurement away from the track, and near the first: another
+                    # vehicle (a cut-in, or the one a leaving vehicle uncovers).
+                    self._start(z)
+                    note = "new track"
+                else:
+                    # One measurement off the track is more often a stray peak (a pole, a
+                    # shadow) than a new vehicle: held as a miss until the next frame says.
+                    self.candidate = disparity
+                    note = "outlier, track dropped" if self._miss() else "outlier"
+        return self._estimate(disparity, note)
+
+    def _estimate(self, disparity, note):
+        measured = None if disparity is None else self.scale / disparity
+        if self.x is None:
+            return Estimate(disparity is not None, disparity, measured, None, None, None, None,
+                            note)
+        gap = float(self.x[0])
+        speed = float(-self.x[1]) if self.hits >= 2 else None
+        ttc = (gap / speed if speed is not None and speed > self.params.min_closing_mps
+               else None)
+        return Estimate(disparity is not None, disparity, measured, gap, speed, ttc, self.age,
+                        note)
+
+
+def track(disparities, distance_scale_m, params=TrackerParams()):
+    """Run a :class:`Tracker` over a sequence of disparities (``None`` for nothing found);
+    returns the list of :class:`Estimate`."""
+    tracker = Tracker(distance_scale_m, params)
+    return [tracker.update(d) for d in disparities]
