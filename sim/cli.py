@@ -199,10 +199,65 @@ def _describe(result):
 
 # --- commands --------------------------------------------------------------------------------
 
+def _progress(total, desc, unit):
+    """A tqdm bar on stderr (shown only on a terminal) with a ``close``; ``update`` a step."""
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=desc, unit=unit, file=sys.stderr, leave=False,
+                disable=None, mininterval=0.5)
+
+
+def cmd_scene_sequence(args, config):
+    from .sequence import Motion, write_sequence
+
+    spec = _scene_spec(args)
+    try:
+        motion = Motion(kind=args.sequence, distance_m=args.distance,
+                        closing_speed_mps=args.closing_speed,
+                        deceleration_mps2=args.deceleration,
+                        manoeuvre_start_s=args.manoeuvre_start,
+                        manoeuvre_time_s=args.manoeuvre_time, fps=args.fps)
+        states = motion.states(args.frames)
+    except (TypeError, ValueError) as exc:
+        raise InputError(str(exc)) from None
+    if spec.lead_distance_m is None:
+        raise InputError("--no-vehicle: a sequence is about the lead vehicle")
+    out = _check_out_dir(args.out)
+    bar = _progress(args.frames, "rendering", "frame")
+    try:
+        with staged_folder(out, last="sequence.json") as stage:
+            write_sequence(stage, config, motion, args.frames, spec, progress=bar.update)
+    finally:
+        bar.close()
+    first, last = states[0], states[-1]
+    print(f"wrote {out}/: {args.frames} frames frame_0000 … frame_{args.frames - 1:04d} "
+          f"(left.png center.png right.png truth.json each) and sequence.json, "
+          f"{config.width}x{config.height}, {motion.fps:g} frames/s, {motion.kind}: gap "
+          f"{first.distance_m:.2f} -> {last.distance_m:.2f} m, offset {first.offset_m:.2f} -> "
+          f"{last.offset_m:.2f} m")
+    return 0
+
+
 def cmd_scene(args):
     from .scene import render_scene, write_scene
 
     config = _make_config(args)
+    sequence_flags = [flag for flag, value in (
+        ("--frames", args.frames), ("--fps", args.fps), ("--closing-speed", args.closing_speed),
+        ("--deceleration", args.deceleration), ("--manoeuvre-start", args.manoeuvre_start),
+        ("--manoeuvre-time", args.manoeuvre_time)) if value is not None]
+    if args.sequence is not None:
+        from .sequence import DEFAULT_FPS, Motion
+        defaults = Motion()
+        for name, default in (("frames", 30), ("fps", DEFAULT_FPS),
+                              ("deceleration", defaults.deceleration_mps2),
+                              ("manoeuvre_start", defaults.manoeuvre_start_s),
+                              ("manoeuvre_time", defaults.manoeuvre_time_s)):
+            if getattr(args, name) is None:
+                setattr(args, name, default)
+        return cmd_scene_sequence(args, config)
+    if sequence_flags:
+        raise InputError(f"{sequence_flags[0]} needs --sequence KIND")
     spec = _scene_spec(args)
     out = _check_out_dir(args.out)
     scene = render_scene(config, spec)
@@ -278,6 +333,57 @@ def cmd_demo(args):
         print(f"error:    {error:+.2f} m ({100 * error / truth['lead_distance_m']:+.1f} %)")
     if out is not None:
         print(f"wrote {out}/")
+    return 0
+
+
+def cmd_track(args):
+    from .sequence import read_sequence
+    from .track import Tracker, TrackerParams, TrackRow, write_track
+
+    folder = read_sequence(args.folder)
+    out = _check_out_dir(args.out)
+    fps = args.fps if args.fps is not None else (folder.fps or 10.0)
+    try:
+        params = TrackerParams(fps=fps, max_age=args.max_age,
+                               sigma_disparity_px=args.sigma_disparity,
+                               sigma_accel_mps2=args.sigma_accel)
+    except ValueError as exc:
+        raise InputError(str(exc)) from None
+    base = folder.config.to_dict() if folder.config is not None else {}
+    base.pop("width", None)
+    base.pop("height", None)
+    options = _backend_options(args)
+    rows, config, size = [], None, None
+    bar = _progress(len(folder.frames), f"track ({args.backend})", "frame")
+    try:
+        for k, frame in enumerate(folder.frames):
+            left, center, right = api.load_triplet(*(frame / f"{cam}.png"
+                                                     for cam in ("left", "center", "right")))
+            if size is None:
+                size = center.shape
+                config = api.config_for(center, **{**base, **_config_overrides(args)})
+                tracker = Tracker(config.distance_scale_m, params)
+            elif center.shape != size:
+                raise InputError(f"{frame}: {center.shape[1]}x{center.shape[0]} images, but "
+                                 f"{folder.frames[0].name} has {size[1]}x{size[0]}")
+            result = api.run(config, left, center, right, backend=args.backend, **options)
+            fault = bool(result.extra.get("fault", False))
+            found = result.found and not fault
+            estimate = tracker.update(result.nearest_disparity if found else None)
+            rows.append(TrackRow(k, k / fps, estimate, folder.truth(k), fault))
+            bar.update()
+    finally:
+        bar.close()
+    with staged_folder(out, last="track.json") as stage:
+        summary = write_track(stage, rows, config, params, backend=args.backend,
+                              source=folder.path)
+    print(f"trinocular track ({args.backend}): {len(rows)} frames at {fps:g} frames/s, "
+          f"{config.width}x{config.height}, Dmax {config.max_disparity}")
+    print("  frame  time_s  d   distance  filtered  speed     ttc      age  note")
+    for row in rows:
+        print("  " + row.text())
+    print(f"  {summary['found_frames']} of {len(rows)} frames with a vehicle; wrote {out}/ "
+          f"(track.csv, track.png, track.json)")
     return 0
 
 
@@ -398,6 +504,26 @@ def build_parser():
     _add_scene_flags(p, distance_default=20.0)
     p.add_argument("--out", default="scene", metavar="DIR",
                    help="output folder (default %(default)s)")
+    from .sequence import KINDS
+    group = p.add_argument_group(
+        "sequences (with --sequence: DIR/frame_0000/ … and DIR/sequence.json; --distance is "
+        "the gap at t = 0)")
+    group.add_argument("--sequence", choices=KINDS, default=None, metavar="KIND",
+                       help=f"render a sequence of frames in which the lead vehicle moves: "
+                            f"{', '.join(KINDS)}")
+    group.add_argument("--frames", type=_parse_int, default=None, metavar="N",
+                       help="number of frames (default 30)")
+    group.add_argument("--fps", type=_parse_float, default=None,
+                       help="frames per second (default 10, the paper's rate)")
+    group.add_argument("--closing-speed", type=_parse_float, default=None, metavar="M/S",
+                       help="closing speed, positive when the gap shrinks (default 5 for "
+                            "approach, 0 otherwise)")
+    group.add_argument("--deceleration", type=_parse_float, default=None, metavar="M/S2",
+                       help="braking: the lead vehicle's deceleration (default 3)")
+    group.add_argument("--manoeuvre-start", type=_parse_float, default=None, metavar="S",
+                       help="cut-in, leave: when the lane change starts (default 1)")
+    group.add_argument("--manoeuvre-time", type=_parse_float, default=None, metavar="S",
+                       help="cut-in, leave: how long the lane change takes (default 2)")
     _add_config_flags(p)
     p.set_defaults(func=cmd_scene)
 
@@ -425,6 +551,36 @@ def build_parser():
                    help="also write the scene, every map, pictures and result.json here")
     _add_config_flags(p)
     p.set_defaults(func=cmd_demo)
+
+    p = sub.add_parser("track", help="run every frame of a sequence folder and track the lead "
+                                     "vehicle: filtered gap, closing speed, time to collision",
+                       description="Run every triplet of a sequence folder (frame_0000/, "
+                                   "frame_0001/, ... each with left.png center.png right.png, "
+                                   "as scene --sequence writes) and follow the nearest "
+                                   "vehicle: per frame the nearest disparity and distance, a "
+                                   "filtered distance, the closing speed and the time to "
+                                   "collision (a Kalman filter on the gap, see "
+                                   "trinocular.sim.track). Writes track.csv, track.png and "
+                                   "track.json.")
+    p.add_argument("folder", metavar="DIR", help="the sequence folder")
+    _add_backend_flag(p)
+    p.set_defaults(backend="numpy")
+    for action in p._actions:
+        if action.dest == "backend":
+            action.help = action.help.replace("(default verilator)", "(default numpy)")
+    p.add_argument("--out", default="track", metavar="DIR",
+                   help="output folder (default %(default)s)")
+    p.add_argument("--fps", type=_parse_float, default=None,
+                   help="frames per second (default: sequence.json's, else 10)")
+    p.add_argument("--max-age", type=_parse_int, default=5, metavar="FRAMES",
+                   help="frames without a vehicle a track is held before it is dropped "
+                        "(default %(default)s)")
+    p.add_argument("--sigma-disparity", type=_parse_float, default=0.5, metavar="PX",
+                   help="disparity error of one measurement (default %(default)s)")
+    p.add_argument("--sigma-accel", type=_parse_float, default=3.0, metavar="M/S2",
+                   help="relative acceleration the filter allows (default %(default)s)")
+    _add_config_flags(p)
+    p.set_defaults(func=cmd_track)
 
     p = sub.add_parser("evaluate", help="measure distance errors, detection and accuracy; "
                                         "write evaluation.md",

@@ -8,7 +8,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-__all__ = ["write_pictures", "disparity_picture", "edges_picture", "histogram_picture"]
+__all__ = ["write_pictures", "disparity_picture", "edges_picture", "histogram_picture",
+           "track_picture"]
 
 
 def _pyplot():
@@ -114,3 +115,37 @@ def write_pictures(out_dir, center_image, result):
     edges_picture(center_image, result.maps, out / "edges.png")
     histogram_picture(result.maps["histogram"], result.maps["windowed_histogram"], config,
                       result.nearest_disparity, result.found, out / "histogram.png")
+
+
+def track_picture(rows, path, title=None):
+    """A tracked sequence over time: true, measured and filtered gap above, true and estimated
+    closing speed below; frames without a vehicle shaded (`trinocular.sim.track.TrackRow`)."""
+    plt = _pyplot()
+
+    def series(get):
+        return np.array([np.nan if (v := get(r)) is None else v for r in rows], dtype=float)
+
+    t = series(lambda r: r.time_s)
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 6), dpi=100, sharex=True)
+    period = (t[1] - t[0]) if len(t) > 1 else 0.1
+    for ax in (top, bottom):
+        for r in rows:
+            if not r.estimate.found:
+                ax.axvspan(r.time_s - period / 2, r.time_s + period / 2, color="#eeeeee",
+                           linewidth=0)
+    top.plot(t, series(lambda r: r.true_distance_m), color="#2c7a2c", label="true gap")
+    top.plot(t, series(lambda r: r.estimate.distance_m), "o", color="#8aa9c9", markersize=3,
+             label="measured f·B/d")
+    top.plot(t, series(lambda r: r.estimate.filtered_distance_m), color="#1f3b73",
+             label="filtered")
+    top.set_ylabel("distance [m]")
+    top.legend(fontsize=8, loc="upper right")
+    bottom.plot(t, series(lambda r: r.true_speed_mps), color="#2c7a2c", label="true")
+    bottom.plot(t, series(lambda r: r.estimate.speed_mps), color="#c0392b", label="estimated")
+    bottom.axhline(0, color="#999999", linewidth=0.8)
+    bottom.set_ylabel("closing speed [m/s]")
+    bottom.set_xlabel("time [s]   (shaded: no vehicle found)")
+    bottom.legend(fontsize=8, loc="upper right")
+    top.set_title(title or "tracked lead vehicle", fontsize=10)
+    fig.savefig(path, bbox_inches="tight")
+    plt.close(fig)

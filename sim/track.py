@@ -39,12 +39,16 @@ first such measurement counts as a miss, and a second one in the next frame, nea
 starts a new track on it, so a jump is never read as speed.
 """
 
+import csv
+import json
 import math
 from dataclasses import asdict, dataclass
+from pathlib import Path
 
 import numpy as np
 
-__all__ = ["TrackerParams", "Estimate", "Tracker", "track"]
+__all__ = ["TrackerParams", "Estimate", "Tracker", "track", "TrackRow", "CSV_COLUMNS",
+           "write_track"]
 
 
 @dataclass(frozen=True)
@@ -226,7 +230,7 @@ class Tracker:
             return Estimate(disparity is not None, disparity, measured, None, None, None, None,
                             note)
         gap = float(self.x[0])
-        speed = float(-self.x[1]) if self.hits >= 2 else None
+        speed = float(-self.x[1]) + 0.0 if self.hits >= 2 else None   # no "-0.0"
         ttc = (gap / speed if speed is not None and speed > self.params.min_closing_mps
                else None)
         return Estimate(disparity is not None, disparity, measured, gap, speed, ttc, self.age,
@@ -238,3 +242,84 @@ def track(disparities, distance_scale_m, params=TrackerParams()):
     returns the list of :class:`Estimate`."""
     tracker = Tracker(distance_scale_m, params)
     return [tracker.update(d) for d in disparities]
+
+
+# --- the track command's outputs -------------------------------------------------------------
+
+#: Columns of ``track.csv``; empty cells for values there are none of.
+CSV_COLUMNS = ("frame", "time_s", "found", "fault", "disparity", "distance_m",
+               "filtered_distance_m", "speed_mps", "ttc_s", "age", "note", "true_distance_m",
+               "true_speed_mps")
+
+
+@dataclass(frozen=True)
+class TrackRow:
+    """One frame of a tracked sequence: its number, time, the :class:`Estimate`, the frame's
+    ``truth.json`` (or ``None``) and whether the core reported a fault."""
+
+    frame: int
+    time_s: float
+    estimate: Estimate
+    truth: dict | None = None
+    fault: bool = False
+
+    @property
+    def true_distance_m(self):
+        return None if self.truth is None else self.truth.get("true_distance_m",
+                                                               self.truth.get("lead_distance_m"))
+
+    @property
+    def true_speed_mps(self):
+        return None if self.truth is None else self.truth.get("true_speed_mps")
+
+    def values(self):
+        """The ``track.csv`` row as a dict of :data:`CSV_COLUMNS`."""
+        e = self.estimate
+        return {"frame": self.frame, "time_s": self.time_s, "found": int(e.found),
+                "fault": int(self.fault), "disparity": e.disparity, "distance_m": e.distance_m,
+                "filtered_distance_m": e.filtered_distance_m, "speed_mps": e.speed_mps,
+                "ttc_s": e.ttc_s, "age": e.age, "note": e.note,
+                "true_distance_m": self.true_distance_m, "true_speed_mps": self.true_speed_mps}
+
+    def text(self):
+        """One line of the command's table."""
+        e = self.estimate
+
+        def num(value, fmt, width):
+            return f"{'-' if value is None else format(value, fmt):>{width}}"
+
+        what = "fault" if self.fault else ("" if e.found else "nothing")
+        return (f"{self.frame:5d}  {self.time_s:6.2f}  {num(e.disparity, 'd', 2)}  "
+                f"{num(e.distance_m, '.2f', 7)} m  {num(e.filtered_distance_m, '.2f', 6)} m  "
+                f"{num(e.speed_mps, '+.2f', 6)} m/s  {num(e.ttc_s, '.1f', 5)} s  "
+                f"{num(e.age, 'd', 3)}  {' '.join(filter(None, (what, e.note)))}").rstrip()
+
+
+def _cell(value):
+    if value is None:
+        return ""
+    if isinstance(value, float):
+        return f"{value:.4f}"
+    return str(value)
+
+
+def write_track(out_dir, rows, config, params, *, backend, source):
+    """Write ``track.csv``, ``track.png`` and, last, ``track.json`` (a summary) into
+    ``out_dir``; returns the summary."""
+    from .pictures import track_picture
+
+    out = Path(out_dir)
+    with open(out / "track.csv", "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(CSV_COLUMNS)
+        for row in rows:
+            values = row.values()
+            writer.writerow([_cell(values[c]) for c in CSV_COLUMNS])
+    track_picture(rows, out / "track.png", title=f"{Path(source).name}: {backend} backend, "
+                  f"{config.width}x{config.height}, {params.fps:g} frames/s")
+    summary = {"source": str(source), "frames": len(rows),
+               "found_frames": sum(r.estimate.found for r in rows),
+               "fault_frames": sum(r.fault for r in rows), "backend": backend,
+               "params": asdict(params), "config": config.to_dict()}
+    (out / "track.json").write_text(json.dumps(summary, indent=2) + "\n")
+    return summary

@@ -1,0 +1,117 @@
+"""The tracker (`trinocular.sim.track`): unit rules on made-up disparities, and its accuracy on
+rendered sequences through the numpy model (the tolerances the README states, measured with
+``scripts/track_accuracy.py``)."""
+
+import pytest
+
+from trinocular.hdl.config import StereoConfig
+from trinocular.sim import api
+from trinocular.sim.sequence import Motion, render_sequence
+from trinocular.sim.track import Tracker, TrackerParams, track
+
+CONFIG = StereoConfig()
+SCALE = CONFIG.distance_scale_m         # 192 m·px
+
+#: Frames the filter is given before the tolerances hold (1.5 s at 10 frames/s).
+SETTLE = 15
+#: Closing-speed and relative time-to-collision tolerances after SETTLE frames (measured on
+#: approach 30 m at 5 m/s, seeds 0-2: 0.61 m/s and 19 %).
+SPEED_TOL_MPS, TTC_TOL = 0.7, 0.25
+
+
+def run_sequence(motion, frames, seed=0):
+    """(estimates, truths) of a rendered sequence through the numpy model."""
+    disparities, truths = [], []
+    for _, scene in render_sequence(CONFIG, motion, frames):
+        result = api.run(CONFIG, scene.left, scene.center, scene.right, backend="numpy")
+        disparities.append(result.nearest_disparity if result.found else None)
+        truths.append(scene.truth)
+    return track(disparities, SCALE, TrackerParams()), truths
+
+
+def test_first_frame_has_no_speed():
+    (first, second) = track([10, 10], SCALE)
+    assert first.filtered_distance_m == pytest.approx(19.2)
+    assert first.speed_mps is None and first.ttc_s is None and first.note == "new track"
+    assert second.speed_mps == 0.0 and second.ttc_s is None
+
+
+def test_missing_frames_hold_the_estimate_then_drop_it():
+    params = TrackerParams(max_age=3)
+    estimates = track([10, 11, 12, None, None, None, None, None], SCALE, params)
+    held = estimates[2]
+    for age, e in enumerate(estimates[3:6], start=1):
+        assert not e.found and e.age == age
+        assert (e.filtered_distance_m, e.speed_mps, e.ttc_s) == (
+            held.filtered_distance_m, held.speed_mps, held.ttc_s)
+    for e in estimates[6:]:
+        assert (e.filtered_distance_m, e.speed_mps, e.ttc_s, e.age) == (None,) * 4
+    assert estimates[6].note == "dropped"
+
+
+def test_a_new_track_after_a_drop_starts_without_speed():
+    estimates = track([10, 12, None, None, 20, 20], SCALE, TrackerParams(max_age=1))
+    assert estimates[3].age is None
+    assert estimates[4].note == "new track" and estimates[4].speed_mps is None
+
+
+def test_one_stray_peak_is_held_as_a_miss():
+    estimates = track([10, 10, 10, 31, 10, 10], SCALE)
+    assert estimates[3].note == "outlier" and estimates[3].age == 1
+    assert estimates[3].filtered_distance_m == estimates[2].filtered_distance_m
+    assert estimates[4].note == "" and abs(estimates[4].speed_mps) < 0.5
+
+
+def test_a_jump_that_stays_is_a_new_vehicle():
+    estimates = track([5, 5, 5, 10, 10, 10], SCALE)
+    assert estimates[3].note == "outlier"
+    assert estimates[4].note == "new track"
+    assert estimates[4].filtered_distance_m == pytest.approx(19.2)
+    assert estimates[4].speed_mps is None and estimates[5].speed_mps == 0.0
+
+
+def test_ttc_is_gap_over_closing_speed():
+    tracker = Tracker(SCALE)
+    for k in range(30):                 # 30 m closing at 5 m/s, exact disparities
+        e = tracker.update(SCALE / (30.0 - 0.5 * k))
+    assert e.speed_mps == pytest.approx(5.0, abs=0.05)
+    assert e.ttc_s == pytest.approx(e.filtered_distance_m / e.speed_mps)
+
+
+@pytest.mark.parametrize("bad", [{"fps": 0}, {"max_age": -1}, {"gate_px": -1.0},
+                                 {"sigma_accel_mps2": float("nan")}])
+def test_params_are_checked(bad):
+    with pytest.raises(ValueError, match=next(iter(bad))):
+        TrackerParams(**bad)
+
+
+def test_approach_speed_and_ttc_converge():
+    estimates, truths = run_sequence(Motion("approach", 30.0, 5.0), 30)
+    for k, (e, t) in enumerate(zip(estimates, truths)):
+        if k < SETTLE:
+            continue
+        assert e.speed_mps == pytest.approx(t["true_speed_mps"], abs=SPEED_TOL_MPS), k
+        true_ttc = t["true_distance_m"] / t["true_speed_mps"]
+        assert e.ttc_s == pytest.approx(true_ttc, rel=TTC_TOL), k
+
+
+def test_cut_in_is_picked_up_within_three_frames():
+    estimates, truths = run_sequence(Motion("cut-in", 20.0), 26)
+    enter = next(k for k, t in enumerate(truths) if t["in_lane"])
+    assert all(e.filtered_distance_m is None for e in estimates[:enter - 5])
+    locked = next(k for k, e in enumerate(estimates) if k >= enter and
+                  e.filtered_distance_m is not None and
+                  abs(SCALE / e.filtered_distance_m - truths[k]["lead_disparity"]) <= 1)
+    assert locked - enter <= 3
+
+
+def test_a_vehicle_that_leaves_gives_no_false_speed():
+    params = TrackerParams()
+    estimates, truths = run_sequence(Motion("leave", 20.0), 32)
+    last_in = max(k for k, t in enumerate(truths) if t["in_lane"])
+    assert all(e.ttc_s is None for e in estimates)           # it never closed in
+    after = estimates[last_in + 1:]
+    lost = next(k for k, e in enumerate(after) if not e.found)
+    dropped = after[lost + params.max_age:]
+    assert dropped and all(e.speed_mps is None and e.age is None for e in dropped)
+    assert all(not e.found for e in after[lost:])
