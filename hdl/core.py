@@ -222,9 +222,6 @@ class StereoCore(wiring.Component):
         m.d.comb += [self.fault.eq(fault), self.result.eq(Mux(fault, 0, post.result))]
 
         # The last good distance, and the frames the cameras have started since its frame.
-        started = Signal(FRAME_BITS)   # frames the cameras have started (as the matcher counts)
-        with m.If(matcher.new_frame):
-            m.d.sync += started.eq(started + 1)
         latest = self.latest
         with m.If(post.done & post.result.found & ~map_fault):
             m.d.sync += [
@@ -232,7 +229,7 @@ class StereoCore(wiring.Component):
                 latest.nearest_disparity.eq(post.result.nearest_disparity),
                 latest.distance_cm.eq(post.result.distance_cm),
                 latest.frame.eq(map_number),
-                latest.age.eq(started + matcher.new_frame - map_number),
+                latest.age.eq(matcher.started + matcher.new_frame - map_number),
             ]
         with m.Elif(matcher.new_frame & latest.valid & (latest.age != (1 << FRAME_BITS) - 1)):
             m.d.sync += latest.age.eq(latest.age + 1)

@@ -199,18 +199,19 @@ class _Store(Elaboratable):
                              capturing.eq(self.capture)]
                 with m.If(self.capture):
                     m.d.sync += [self.groups.eq(0), stale.eq(2)]
-                with m.Elif(incomplete):
-                    # Cut short: the rest of the frame will not come.
-                    m.d.sync += [self.groups.eq(groups), stale.eq(2)]
             with m.Elif(x == width - 1):
                 m.d.sync += [x.eq(0), lane.eq(Mux(lane == lanes - 1, 0, lane + 1))]
                 with m.If(lane == lanes - 1):
                     m.d.sync += [base.eq(base + width), group_index.eq(group_index + 1)]
             with m.Else():
                 m.d.sync += x.eq(x + 1)
-        with m.If(self.end & incomplete & ~starting):
-            # The other cameras have begun the next frame and this one has not: its frame is
-            # over (a camera that stops mid-frame must not stop the matcher).
+        # The frame being captured is over before its end: cut short by a `first` that is not
+        # captured (a captured one begins a frame of its own), or the other cameras have begun
+        # the next frame and this one has not (a camera that stops mid-frame must not stop the
+        # matcher). The rest of it will not come: it counts as delivered whole.
+        over = Signal()
+        m.d.comb += over.eq(incomplete & Mux(starting, ~self.capture, self.end))
+        with m.If(over):
             m.d.sync += [self.groups.eq(groups), stale.eq(2), capturing.eq(0)]
         # Position of the incoming pixel (the registers hold the next one's, except at `first`).
         px = Mux(self.i.payload.first, 0, x)
@@ -355,6 +356,8 @@ class Matcher(wiring.Component):
         The cameras are out of step: a frame started on some but not all three (one cycle).
     new_frame : Out(1)
         A frame starts on the cameras (the first of its three ``first`` pixels).
+    started : Out(8)
+        Frames started since reset (the number of the newest), modulo 256.
 
     Raises
     ------
@@ -379,6 +382,7 @@ class Matcher(wiring.Component):
             "fault": Out(1),
             "skew": Out(1),
             "new_frame": Out(1),
+            "started": Out(FRAME_BITS),
         })
 
     @property
@@ -485,6 +489,7 @@ class Matcher(wiring.Component):
             *[store.end.eq(expired & ~members[k]) for k, store in enumerate(stores.values())],
             self.skew.eq(again | expired),
             self.new_frame.eq(opens),
+            self.started.eq(number),
         ]
         with m.If(opens):
             m.d.sync += [number.eq(number + 1), window.eq(max_skew), for_take.eq(taking)]
@@ -536,13 +541,16 @@ class Matcher(wiring.Component):
                     m.d.sync += [behind[name].eq(~idle), fresh[name].eq(~idle)]
         # A frame being taken is given up when the cameras are out of step, or when one of
         # them cuts it short (or runs it long) before the others have begun it.
-        m.d.comb += given_up.eq((self.skew & for_take) |
-                                Cat(*[store.spoilt & taken[name] & ~took
-                                      for name, store in stores.items()]).any())
-        # A store's frame spoilt after all three took it: the newest frame in flight.
+        # A store's frame spoilt after all three took it is the newest frame in flight.
+        being_taken = {name: taken[name] & ~took for name in stores}
         late_spoilt = Signal()
-        m.d.comb += late_spoilt.eq(Cat(*[store.spoilt & ~(taken[name] & ~took)
-                                         for name, store in stores.items()]).any())
+        m.d.comb += [
+            given_up.eq((self.skew & for_take) |
+                        Cat(*[store.spoilt & being_taken[name]
+                              for name, store in stores.items()]).any()),
+            late_spoilt.eq(Cat(*[store.spoilt & ~being_taken[name]
+                                 for name, store in stores.items()]).any()),
+        ]
         with m.If(given_up & ~opens):
             m.d.sync += for_take.eq(0)
         for name, store in stores.items():
