@@ -88,7 +88,8 @@ def _from_frame(config, backend, frame):
     extra = {"stages_in_gateware": list(GATEWARE_STAGES), "cycles": frame["cycles"]}
     return StereoResult(config=config, backend=backend, maps=maps,
                         nearest_disparity=r["nearest_disparity"], found=r["found"],
-                        peak_count=r["peak_count"], distance_cm=r["distance_cm"], extra=extra)
+                        peak_count=r["peak_count"], distance_cm=r["distance_cm"],
+                        fault=frame["fault"], extra=extra)
 
 
 def run_verilator(config, left, center, right, *, gaps=0.0, stalls=0.0, seed=0, progress=False):

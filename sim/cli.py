@@ -226,12 +226,15 @@ def cmd_scene_sequence(args, config):
     bar = _progress(args.frames, "rendering", "frame")
     try:
         with staged_folder(out, last="sequence.json") as stage:
-            write_sequence(stage, config, motion, args.frames, spec, progress=bar.update)
+            write_sequence(stage, config, motion, args.frames, spec, progress=bar.update,
+                           video=args.video)
     finally:
         bar.close()
     first, last = states[0], states[-1]
-    print(f"wrote {out}/: {args.frames} frames frame_0000 … frame_{args.frames - 1:04d} "
-          f"(left.png center.png right.png truth.json each) and sequence.json, "
+    what = ("left.mkv center.mkv right.mkv" if args.video else
+            f"frame_0000 … frame_{args.frames - 1:04d} (left.png center.png right.png "
+            f"truth.json each)")
+    print(f"wrote {out}/: {args.frames} frames, {what} and sequence.json, "
           f"{config.width}x{config.height}, {motion.fps:g} frames/s, {motion.kind}: gap "
           f"{first.distance_m:.2f} -> {last.distance_m:.2f} m, offset {first.offset_m:.2f} -> "
           f"{last.offset_m:.2f} m")
@@ -245,7 +248,8 @@ def cmd_scene(args):
     sequence_flags = [flag for flag, value in (
         ("--frames", args.frames), ("--fps", args.fps), ("--closing-speed", args.closing_speed),
         ("--deceleration", args.deceleration), ("--manoeuvre-start", args.manoeuvre_start),
-        ("--manoeuvre-time", args.manoeuvre_time)) if value is not None]
+        ("--manoeuvre-time", args.manoeuvre_time), ("--video", args.video or None))
+        if value is not None]
     if args.sequence is not None:
         from .sequence import DEFAULT_FPS, Motion
         defaults = Motion()
@@ -337,48 +341,49 @@ def cmd_demo(args):
 
 
 def cmd_track(args):
-    from .sequence import read_sequence
-    from .track import Tracker, TrackerParams, TrackRow, write_track
+    from .sequence import SequenceVideos, read_sequence, read_videos
+    from .track import TrackerParams, follow, write_track
 
-    folder = read_sequence(args.folder)
+    if len(args.source) == 1:
+        sequence = read_sequence(args.source[0])
+    elif len(args.source) == 3:
+        sequence = read_videos(*args.source)
+    else:
+        raise InputError(f"give a sequence folder or three videos (left center right), not "
+                         f"{len(args.source)} paths")
     out = _check_out_dir(args.out)
-    fps = args.fps if args.fps is not None else (folder.fps or 10.0)
+    fps = args.fps if args.fps is not None else (sequence.fps or 10.0)
     try:
         params = TrackerParams(fps=fps, max_age=args.max_age,
                                sigma_disparity_px=args.sigma_disparity,
                                sigma_accel_mps2=args.sigma_accel)
     except ValueError as exc:
         raise InputError(str(exc)) from None
-    base = folder.config.to_dict() if folder.config is not None else {}
+    base = sequence.config.to_dict() if sequence.config is not None else {}
     base.pop("width", None)
     base.pop("height", None)
     options = _backend_options(args)
-    rows, config, size = [], None, None
-    bar = _progress(len(folder.frames), f"track ({args.backend})", "frame")
-    try:
-        for k, frame in enumerate(folder.frames):
-            left, center, right = api.load_triplet(*(frame / f"{cam}.png"
-                                                     for cam in ("left", "center", "right")))
-            if size is None:
-                size = center.shape
-                config = api.config_for(center, **{**base, **_config_overrides(args)})
-                tracker = Tracker(config.distance_scale_m, params)
-            elif center.shape != size:
-                raise InputError(f"{frame}: {center.shape[1]}x{center.shape[0]} images, but "
-                                 f"{folder.frames[0].name} has {size[1]}x{size[0]}")
-            result = api.run(config, left, center, right, backend=args.backend, **options)
-            fault = bool(result.extra.get("fault", False))
-            found = result.found and not fault
-            estimate = tracker.update(result.nearest_disparity if found else None)
-            rows.append(TrackRow(k, k / fps, estimate, folder.truth(k), fault))
+    config = None
+    bar = _progress(sequence.count or None, f"track ({args.backend})", "frame")
+
+    def results():
+        nonlocal config
+        for triplet in sequence.triplets(notes=api._note):
+            if config is None:
+                config = api.config_for(triplet[1], **{**base, **_config_overrides(args)})
+            yield api.run(config, *triplet, backend=args.backend, **options)
             bar.update()
+
+    try:
+        rows = follow(results(), params, truth=sequence.truth)
     finally:
         bar.close()
+    what = "video" if isinstance(sequence, SequenceVideos) else "folder"
     with staged_folder(out, last="track.json") as stage:
         summary = write_track(stage, rows, config, params, backend=args.backend,
-                              source=folder.path)
-    print(f"trinocular track ({args.backend}): {len(rows)} frames at {fps:g} frames/s, "
-          f"{config.width}x{config.height}, Dmax {config.max_disparity}")
+                              source=sequence.path)
+    print(f"trinocular track ({args.backend}): {len(rows)} {what} frames at {fps:g} "
+          f"frames/s, {config.width}x{config.height}, Dmax {config.max_disparity}")
     print("  frame  time_s  d   distance  filtered  speed     ttc      age  note")
     for row in rows:
         print("  " + row.text())
@@ -524,6 +529,9 @@ def build_parser():
                        help="cut-in, leave: when the lane change starts (default 1)")
     group.add_argument("--manoeuvre-time", type=_parse_float, default=None, metavar="S",
                        help="cut-in, leave: how long the lane change takes (default 2)")
+    group.add_argument("--video", action="store_true",
+                       help="write three lossless videos DIR/left.mkv center.mkv right.mkv "
+                            "(FFV1) instead of frame folders, the truths in sequence.json")
     _add_config_flags(p)
     p.set_defaults(func=cmd_scene)
 
@@ -552,17 +560,21 @@ def build_parser():
     _add_config_flags(p)
     p.set_defaults(func=cmd_demo)
 
-    p = sub.add_parser("track", help="run every frame of a sequence folder and track the lead "
-                                     "vehicle: filtered gap, closing speed, time to collision",
+    p = sub.add_parser("track", help="run every frame of a sequence (a folder or three videos) "
+                                     "and track the lead vehicle: filtered gap, closing speed, "
+                                     "time to collision",
                        description="Run every triplet of a sequence folder (frame_0000/, "
                                    "frame_0001/, ... each with left.png center.png right.png, "
-                                   "as scene --sequence writes) and follow the nearest "
-                                   "vehicle: per frame the nearest disparity and distance, a "
-                                   "filtered distance, the closing speed and the time to "
-                                   "collision (a Kalman filter on the gap, see "
-                                   "trinocular.sim.track). Writes track.csv, track.png and "
-                                   "track.json.")
-    p.add_argument("folder", metavar="DIR", help="the sequence folder")
+                                   "or left.mkv center.mkv right.mkv, as scene --sequence "
+                                   "[--video] writes) or of three videos LEFT CENTER RIGHT, "
+                                   "and follow the nearest vehicle: per frame the nearest "
+                                   "disparity and distance, a filtered distance, the closing "
+                                   "speed and the time to collision (a Kalman filter on the "
+                                   "gap, see trinocular.sim.track). Frames where the core "
+                                   "finds nothing or reports a fault keep the last estimate "
+                                   "with its age. Writes track.csv, track.png and track.json.")
+    p.add_argument("source", nargs="+", metavar="DIR | LEFT CENTER RIGHT",
+                   help="the sequence folder, or the left, centre and right videos")
     _add_backend_flag(p)
     p.set_defaults(backend="numpy")
     for action in p._actions:

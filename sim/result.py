@@ -87,6 +87,10 @@ class StereoResult:
         The post filter's output (§4.1): nearest peak, whether there is one, its ``Hw`` value.
     distance_cm : int
         The distance-table value for the peak (0 when nothing is found).
+    fault : bool
+        The core's ``fault`` for this frame (a camera cut it short, sent stray pixels into it or
+        stopped in it; see :class:`~trinocular.hdl.core.StereoCore`): its result is zero and
+        says nothing. Whole images never fault, so the numpy model's is always False.
     extra : dict
         Backend facts such as ``cycles`` and ``stages_in_gateware``.
     """
@@ -98,6 +102,7 @@ class StereoResult:
     found: bool
     peak_count: int
     distance_cm: int
+    fault: bool = False
     extra: dict = field(default_factory=dict)
 
     @property
@@ -121,6 +126,7 @@ class StereoResult:
             "distance_cm": int(self.distance_cm),
             "found": bool(self.found),
             "peak_count": int(self.peak_count),
+            "fault": bool(self.fault),
             "matched_pixels": self.matched_pixels,
             "multi_pixels": self.multi_pixels,
             "backend": self.backend,

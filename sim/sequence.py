@@ -36,6 +36,16 @@ Folder layout
 ``lead_offset_m``, ``in_lane``, ``true_distance_m`` and ``true_speed_mps``, closing positive),
 and ``DIR/sequence.json`` (the motion, ``fps``, ``frames`` and the configuration), written last.
 :func:`read_sequence` takes any folder of ``frame_NNNN`` folders numbered from 0 without gaps.
+
+Videos
+------
+With ``video=True`` the frames go into three videos instead, ``DIR/left.mkv``,
+``DIR/center.mkv`` and ``DIR/right.mkv`` (FFV1 in Matroska, OpenCV's lossless codec: every
+pixel comes back as it was written, so a video gives the same results as the frame folders),
+and each frame's truth into ``sequence.json``'s ``truths`` list. :func:`read_sequence` takes
+such a folder too (or any folder with ``left``, ``center`` and ``right`` videos of one
+extension among :data:`VIDEO_SUFFIXES`), and :func:`read_videos` any three videos. A lossy
+video (H.264, MJPEG) works as well, but its compression noise becomes edges.
 """
 
 import json
@@ -44,12 +54,15 @@ import re
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from ..hdl.config import StereoConfig
+import cv2
+import numpy as np
+
+from ..hdl.config import MAX_SIZE, StereoConfig
 from .result import InputError
 from .scene import _LANE_WIDTH, SceneSpec, render_scene, write_scene
 
 __all__ = ["KINDS", "Motion", "LeadState", "frame_name", "render_sequence", "write_sequence",
-           "read_sequence", "SequenceFolder"]
+           "read_sequence", "read_videos", "SequenceFolder", "SequenceVideos", "VIDEO_SUFFIXES"]
 
 #: The motion kinds, in the order ``--sequence`` lists them.
 KINDS = ("constant", "approach", "braking", "cut-in", "leave")
@@ -61,6 +74,11 @@ MAX_FRAMES = 10000
 _IN_LANE = _LANE_WIDTH / 2          # the ego lane's markings at ±1.75 m
 _DEFAULT_CLOSING = {"approach": 5.0}
 _FRAME_DIR = re.compile(r"frame_(\d{4})")
+_CAMERAS = ("left", "center", "right")
+#: What write_sequence(video=True) writes: FFV1 (lossless) in Matroska.
+_VIDEO_CODEC, _VIDEO_SUFFIX = "FFV1", ".mkv"
+#: Extensions read_sequence looks for when a folder holds videos instead of frame folders.
+VIDEO_SUFFIXES = (".mkv", ".avi", ".mp4", ".mov", ".webm")
 
 
 def frame_name(k):
@@ -235,40 +253,56 @@ def render_sequence(config, motion, frames, spec=None):
         yield k, scene
 
 
-def write_sequence(out_dir, config, motion, frames, spec=None, progress=None):
+def write_sequence(out_dir, config, motion, frames, spec=None, progress=None, video=False):
     """Render a sequence into ``out_dir`` (the layout of the module docstring).
 
-    ``progress``, if given, is called after each frame. ``sequence.json`` is written last.
-    Returns the ``sequence.json`` dictionary.
+    ``progress``, if given, is called after each frame. With ``video`` the frames go into three
+    lossless videos and their truths into ``sequence.json`` (see "Videos" above).
+    ``sequence.json`` is written last. Returns the ``sequence.json`` dictionary.
+
+    Raises
+    ------
+    InputError
+        ``video`` and OpenCV cannot write FFV1 videos here.
     """
     spec = SceneSpec() if spec is None else spec
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    for k, scene in render_sequence(config, motion, frames, spec):
-        write_scene(scene, out / frame_name(k), maps=False)
-        if progress is not None:
-            progress()
+    writers, truths = [], []
+    try:
+        if video:
+            for camera in _CAMERAS:
+                path = out / f"{camera}{_VIDEO_SUFFIX}"
+                writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*_VIDEO_CODEC),
+                                         motion.fps, (config.width, config.height),
+                                         isColor=False)
+                if not writer.isOpened():
+                    raise InputError(f"{path}: OpenCV cannot write {_VIDEO_CODEC} videos here")
+                writers.append(writer)
+        for k, scene in render_sequence(config, motion, frames, spec):
+            if video:
+                for writer, image in zip(writers, (scene.left, scene.center, scene.right)):
+                    writer.write(image)
+                truths.append(scene.truth)
+            else:
+                write_scene(scene, out / frame_name(k), maps=False)
+            if progress is not None:
+                progress()
+    finally:
+        for writer in writers:
+            writer.release()
     summary = {"frames": frames, "fps": motion.fps, "motion": motion.to_dict(),
                "spec": spec.to_dict(), "config": config.to_dict()}
+    if video:
+        summary["videos"] = {camera: f"{camera}{_VIDEO_SUFFIX}" for camera in _CAMERAS}
+        summary["truths"] = truths
     (out / "sequence.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary
 
 
 @dataclass
-class SequenceFolder:
-    """A folder of frames as :func:`read_sequence` found it.
-
-    Attributes
-    ----------
-    path : Path
-    frames : list of Path
-        ``frame_0000`` … in order.
-    summary : dict or None
-        ``sequence.json``, if there is one.
-    """
-
+class _Sequence:
     path: Path
-    frames: list
     summary: dict | None
 
     @property
@@ -283,6 +317,27 @@ class SequenceFolder:
             return None
         return StereoConfig.from_dict(self.summary["config"])
 
+
+@dataclass
+class SequenceFolder(_Sequence):
+    """A folder of frames as :func:`read_sequence` found it.
+
+    Attributes
+    ----------
+    path : Path
+    summary : dict or None
+        ``sequence.json``, if there is one.
+    frames : list of Path
+        ``frame_0000`` … in order.
+    """
+
+    frames: list
+
+    @property
+    def count(self):
+        """The number of frames."""
+        return len(self.frames)
+
     def truth(self, k):
         """Frame ``k``'s ``truth.json``, or ``None`` if it has none."""
         path = self.frames[k] / "truth.json"
@@ -293,16 +348,185 @@ class SequenceFolder:
         except (OSError, ValueError) as exc:
             raise InputError(f"{path}: not a readable truth.json ({exc})") from None
 
+    def triplets(self, notes=None):
+        """Yield every frame's ``(left, center, right)`` (:func:`~trinocular.sim.api.load_triplet`).
 
-def read_sequence(path):
-    """Find the frames of a sequence folder and check their numbering.
+        Raises
+        ------
+        InputError
+            A missing or unreadable image, or a frame whose size differs from the first's.
+        """
+        from . import api
+
+        size = None
+        for frame in self.frames:
+            images = api.load_triplet(*(frame / f"{camera}.png" for camera in _CAMERAS),
+                                      **({} if notes is None else {"notes": notes}))
+            if size is None:
+                size = images[1].shape
+            elif images[1].shape != size:
+                raise InputError(f"{frame}: {images[1].shape[1]}x{images[1].shape[0]} images, "
+                                 f"but {self.frames[0].name} has {size[1]}x{size[0]}")
+            yield images
+
+
+@dataclass
+class SequenceVideos(_Sequence):
+    """Three videos, left, centre and right, read frame by frame in step.
+
+    Attributes
+    ----------
+    path : Path
+        The folder (from :func:`read_sequence`) or the centre video (:func:`read_videos`).
+    summary : dict or None
+        The folder's ``sequence.json``, if there is one.
+    videos : tuple of Path
+        Left, centre, right.
+    """
+
+    videos: tuple
+
+    @property
+    def fps(self):
+        """``sequence.json``'s frame rate, else the centre video's, else ``None``."""
+        if self.summary is not None:
+            return super().fps
+        fps = _video_property(self.videos[1], cv2.CAP_PROP_FPS)
+        return float(fps) if math.isfinite(fps) and fps > 0 else None
+
+    @property
+    def count(self):
+        """The frames the videos' headers announce (the fewest of the three; a guess for
+        formats without a count, the progress bar's only)."""
+        return min(int(max(_video_property(v, cv2.CAP_PROP_FRAME_COUNT), 0))
+                   for v in self.videos)
+
+    def truth(self, k):
+        """Frame ``k``'s truth from ``sequence.json``'s ``truths``, or ``None``."""
+        truths = None if self.summary is None else self.summary.get("truths")
+        return truths[k] if isinstance(truths, list) and k < len(truths) else None
+
+    def triplets(self, notes=None):
+        """Yield ``(left, center, right)`` 8-bit gray frames, one from each video in turn.
+
+        A colour video is converted with the luma weights (0.299 R + 0.587 G + 0.114 B, a note
+        through ``notes`` once per video); a gray one (three equal channels, as OpenCV decodes
+        it) is taken as it is.
+
+        Raises
+        ------
+        InputError
+            Videos of different sizes or larger than ``MAX_SIZE``, no frames, or one video that
+            ends before the others (the message names it and the frame).
+        """
+        captures = [_open_video(v) for v in self.videos]
+        sizes = [(int(c.get(cv2.CAP_PROP_FRAME_WIDTH)), int(c.get(cv2.CAP_PROP_FRAME_HEIGHT)))
+                 for c in captures]
+        for video, (width, height) in zip(self.videos, sizes):
+            if width > MAX_SIZE or height > MAX_SIZE:
+                raise InputError(f"{video}: {width}x{height} video, larger than the largest "
+                                 f"frame trinocular takes, {MAX_SIZE}x{MAX_SIZE}")
+        if len(set(sizes)) != 1:
+            raise InputError("the three videos differ in size (" + ", ".join(
+                f"{camera} {w}x{h}" for camera, (w, h) in zip(_CAMERAS, sizes)) + ")")
+        converted = set()
+        k = 0
+        try:
+            while True:
+                frames = [c.read() for c in captures]
+                ended = [ok is False or image is None for ok, image in frames]
+                if all(ended):
+                    break
+                if any(ended):
+                    short = [str(v) for v, e in zip(self.videos, ended) if e]
+                    raise InputError(f"{', '.join(short)}: ends after {k} frames, before "
+                                     f"the other video{'s' if len(short) == 1 else ''}")
+                images = []
+                for video, (_, image) in zip(self.videos, frames):
+                    images.append(_gray(image, video, converted, notes))
+                yield tuple(images)
+                k += 1
+        finally:
+            for c in captures:
+                c.release()
+        if k == 0:
+            raise InputError(f"{self.videos[1]}: no frames in the videos")
+
+
+def _open_video(path):
+    capture = cv2.VideoCapture(str(path), cv2.CAP_FFMPEG)
+    if not capture.isOpened():
+        raise InputError(f"{path}: not a video OpenCV can read")
+    return capture
+
+
+def _video_property(path, prop):
+    capture = _open_video(path)
+    try:
+        return capture.get(prop)
+    finally:
+        capture.release()
+
+
+def _gray(image, video, converted, notes):
+    if image.ndim == 2:
+        return np.ascontiguousarray(image)
+    if image.shape[2] == 3 and (image[..., 0] == image[..., 1]).all() and \
+            (image[..., 0] == image[..., 2]).all():
+        return np.ascontiguousarray(image[..., 0])
+    if video not in converted:
+        converted.add(video)
+        if notes is not None:
+            notes(f"{video}: colour video converted to gray (0.299 R + 0.587 G + 0.114 B)")
+    return cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
+
+
+def _check_file(path):
+    path = Path(path)
+    if path.is_dir():
+        raise InputError(f"{path}: is a directory, not a video file")
+    if not path.is_file():
+        raise InputError(f"{path}: no such file")
+    return path
+
+
+def read_videos(left, center, right):
+    """Three videos as a :class:`SequenceVideos` (opened to check them, read when iterated).
 
     Raises
     ------
     InputError
-        Not a folder, no ``frame_NNNN`` folders in it, numbering that does not run from 0
-        without gaps (the message names the first missing frame), or an unreadable
-        ``sequence.json``.
+        A missing file, a directory, or a file that is not a video OpenCV can read.
+    """
+    videos = tuple(_check_file(p) for p in (left, center, right))
+    for video in videos:
+        _open_video(video).release()
+    return SequenceVideos(path=videos[1], summary=None, videos=videos)
+
+
+def _read_summary(path):
+    file = path / "sequence.json"
+    if not file.is_file():
+        return None
+    try:
+        summary = json.loads(file.read_text())
+        float(summary["fps"])
+        StereoConfig.from_dict(summary["config"])
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise InputError(f"{file}: not a readable sequence.json ({exc})") from None
+    return summary
+
+
+def read_sequence(path):
+    """Find the frames of a sequence folder and check their numbering: ``frame_NNNN``
+    folders, or else ``left``, ``center`` and ``right`` videos (see the module docstring).
+
+    Raises
+    ------
+    InputError
+        Not a folder, neither ``frame_NNNN`` folders nor videos in it (or only some of the
+        three videos), numbering that does not run from 0 without gaps (the message names the
+        first missing frame), or an unreadable ``sequence.json``.
     """
     path = Path(path)
     if not path.is_dir():
@@ -311,20 +535,24 @@ def read_sequence(path):
     numbered = sorted((int(m[1]), entry) for entry in path.iterdir()
                       if entry.is_dir() and (m := _FRAME_DIR.fullmatch(entry.name)))
     if not numbered:
-        raise InputError(f"{path}: no frame_NNNN folders (write a sequence with "
-                         f"trinocular scene --sequence KIND --out {path})")
+        for suffix in VIDEO_SUFFIXES:
+            videos = [path / f"{camera}{suffix}" for camera in _CAMERAS]
+            present = [v.is_file() for v in videos]
+            if all(present):
+                sequence = read_videos(*videos)
+                return SequenceVideos(path=path, summary=_read_summary(path),
+                                      videos=sequence.videos)
+            if any(present):
+                missing = ", ".join(v.name for v, p in zip(videos, present) if not p)
+                raise InputError(f"{path}: {missing} missing (a sequence of videos needs "
+                                 f"left{suffix}, center{suffix} and right{suffix})")
+        raise InputError(f"{path}: no frame_NNNN folders and no left/center/right videos "
+                         f"(write a sequence with trinocular scene --sequence KIND --out "
+                         f"{path})")
     for expected, (k, _) in enumerate(numbered):
         if k != expected:
             raise InputError(f"{path}: {frame_name(expected)} is missing "
                              f"({len(numbered)} frames found, numbered up to "
                              f"{frame_name(numbered[-1][0])})")
-    summary = None
-    if (path / "sequence.json").is_file():
-        try:
-            summary = json.loads((path / "sequence.json").read_text())
-            float(summary["fps"])
-            StereoConfig.from_dict(summary["config"])
-        except (OSError, ValueError, KeyError, TypeError) as exc:
-            raise InputError(f"{path / 'sequence.json'}: not a readable sequence.json "
-                             f"({exc})") from None
-    return SequenceFolder(path=path, frames=[entry for _, entry in numbered], summary=summary)
+    return SequenceFolder(path=path, summary=_read_summary(path),
+                          frames=[entry for _, entry in numbered])

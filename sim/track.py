@@ -47,7 +47,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["TrackerParams", "Estimate", "Tracker", "track", "TrackRow", "CSV_COLUMNS",
+__all__ = ["TrackerParams", "Estimate", "Tracker", "track", "follow", "TrackRow", "CSV_COLUMNS",
            "write_track"]
 
 
@@ -242,6 +242,33 @@ def track(disparities, distance_scale_m, params=TrackerParams()):
     returns the list of :class:`Estimate`."""
     tracker = Tracker(distance_scale_m, params)
     return [tracker.update(d) for d in disparities]
+
+
+def follow(results, params=TrackerParams(), truth=None):
+    """Track the frames of a sequence as the core reported them: one :class:`TrackRow` per
+    :class:`~trinocular.sim.result.StereoResult` (any backend's), in order.
+
+    A frame counts as a measurement only when the core found a vehicle and reported no fault;
+    otherwise the tracker holds its estimate (:meth:`Tracker.update` with ``None``) and the row
+    says ``fault`` if there was one. A result may be ``None``: a frame the core did not report
+    at all (it was busy when the frame started, as with the frame after a fault; the core's
+    ``frame`` numbers show the gap). ``f·B`` comes from the first result's configuration.
+    ``truth(k)``, if given, is frame ``k``'s ``truth.json`` (or ``None``). ``results`` may be an
+    iterator: each frame is tracked as it comes.
+    """
+    tracker, rows = None, []
+    for k, result in enumerate(results):
+        if tracker is None and result is not None:
+            tracker = Tracker(result.config.distance_scale_m, params)
+        fault = result is not None and bool(result.fault)
+        found = result is not None and result.found and not fault
+        if tracker is None:         # nothing reported yet: no track, as update(None) says
+            estimate = Estimate(False, None, None, None, None, None, None)
+        else:
+            estimate = tracker.update(result.nearest_disparity if found else None)
+        rows.append(TrackRow(k, k / params.fps, estimate,
+                             None if truth is None else truth(k), fault))
+    return rows
 
 
 # --- the track command's outputs -------------------------------------------------------------

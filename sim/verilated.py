@@ -215,10 +215,11 @@ def run(config, left, center, right, *, gaps=0.0, stalls=0.0, seed=0, max_cycles
             raise RuntimeError(f"Verilator harness failed: {proc.stderr.strip()}")
         out = np.fromfile(tmp / "out.bin", dtype="<u8").astype(np.int64)
 
-    cycles, first, last_map, done_at, raw_result, loop_ns = out[:6].tolist()
-    maps_raw = out[6:6 + pixels]
-    hist_raw = out[6 + pixels:6 + pixels + bins]
-    taps = out[6 + pixels + bins:].reshape(9, pixels)
+    head = 7
+    cycles, first, last_map, done_at, raw_result, fault, loop_ns = out[:head].tolist()
+    maps_raw = out[head:head + pixels]
+    hist_raw = out[head + pixels:head + pixels + bins]
+    taps = out[head + pixels + bins:].reshape(9, pixels)
 
     disparity, multi = _maps_of(maps_raw.tolist(), config, match_layout(config))
     result = {name: field_reader(result_layout(config), name)(raw_result) for name in
@@ -229,6 +230,7 @@ def run(config, left, center, right, *, gaps=0.0, stalls=0.0, seed=0, max_cycles
         "multi": multi,
         "histogram": field_reader(histogram_layout(config), "count")(hist_raw),
         "result": {key: bool(v) if key == "found" else int(v) for key, v in result.items()},
+        "fault": bool(fault),
         "cycles": done_at - first,
         "map_cycles": last_map - first + 1,
         "total_cycles": cycles,

@@ -1,6 +1,7 @@
 """Scene sequences (`trinocular.sim.sequence`) and the `scene --sequence` and `track` commands:
 the motions, the folder layout, what `track` writes, and bad folders."""
 
+import csv
 import json
 import re
 
@@ -137,4 +138,104 @@ def test_track_bad_folder(tmp_path, capsys, make):
 ])
 def test_scene_sequence_errors(tmp_path, capsys, args, fragment):
     assert_fails(capsys, ["scene", *args, "--out", tmp_path / "out", *SMALL], fragment)
+    assert not (tmp_path / "out").exists()
+
+
+# --- videos ----------------------------------------------------------------------------------
+
+CAMERAS = ("left", "center", "right")
+
+
+@pytest.fixture(scope="module")
+def video_sequence(tmp_path_factory):
+    """The ``sequence`` fixture's motion, written as three videos."""
+    out = tmp_path_factory.mktemp("seq") / "approach-video"
+    from trinocular.sim import cli
+    assert cli.main(["scene", "--sequence", "approach", "--frames", "8", "--distance", "15",
+                     "--closing-speed", "5", "--video", "--out", str(out), *SMALL]) == 0
+    return out
+
+
+def test_videos_hold_every_pixel_of_the_frames(sequence, video_sequence):
+    assert sorted(p.name for p in video_sequence.iterdir()) == [
+        "center.mkv", "left.mkv", "right.mkv", "sequence.json"]
+    folder, videos = read_sequence(sequence), read_sequence(video_sequence)
+    assert videos.count == 8 and videos.fps == 10.0 and videos.config == folder.config
+    pairs = list(zip(folder.triplets(), videos.triplets(), strict=True))
+    assert len(pairs) == 8
+    for k, (frames, decoded) in enumerate(pairs):
+        for camera, image, video_image in zip(CAMERAS, frames, decoded):
+            assert video_image.dtype == np.uint8 and video_image.shape == (128, 128)
+            np.testing.assert_array_equal(video_image, image, err_msg=f"{k} {camera}")
+        assert videos.truth(k) == folder.truth(k)
+
+
+def test_track_of_videos_equals_track_of_frames(sequence, video_sequence, tmp_path, capsys):
+    outputs = {}
+    for name, source in (("frames", [sequence]), ("folder", [video_sequence]),
+                         ("files", [video_sequence / f"{c}.mkv" for c in CAMERAS])):
+        out = tmp_path / name
+        status, _, err = call(capsys, "track", *source, "--out", out, "--max-disparity", "40",
+                              "--focal-px", "320")
+        assert status == 0, err
+        with open(out / "track.csv", newline="") as f:
+            outputs[name] = list(csv.DictReader(f))
+    assert outputs["folder"] == outputs["frames"]
+    # Three videos on their own carry no truth; everything measured is the same.
+    measured = [c for c in CSV_COLUMNS if not c.startswith("true_")]
+    assert [{c: row[c] for c in measured} for row in outputs["files"]] == \
+        [{c: row[c] for c in measured} for row in outputs["frames"]]
+    assert all(row["true_distance_m"] == "" for row in outputs["files"])
+
+
+def _write_video(path, frames, size=(128, 128), color=False):
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"FFV1"), 10, size,
+                             isColor=color)
+    assert writer.isOpened()
+    rng = np.random.default_rng(3)
+    shape = (size[1], size[0], 3) if color else (size[1], size[0])
+    for _ in range(frames):
+        writer.write(rng.integers(0, 256, shape, dtype=np.uint8))
+    writer.release()
+    return path
+
+
+def test_a_colour_video_is_converted_with_a_note(tmp_path, capsys):
+    videos = [_write_video(tmp_path / f"{c}.mkv", 2, color=True) for c in CAMERAS]
+    status, _, err = call(capsys, "track", *videos, "--out", tmp_path / "out",
+                          "--max-disparity", "40")
+    assert status == 0, err
+    assert "colour video converted to gray" in err
+    assert len((tmp_path / "out" / "track.csv").read_text().splitlines()) == 3
+
+
+@pytest.mark.parametrize("fault", ["shorter", "size", "not-a-video", "missing", "directory",
+                                   "two-of-three", "paths"])
+def test_track_bad_videos(tmp_path, capsys, fault):
+    folder = tmp_path / "videos"
+    folder.mkdir()
+    videos = [_write_video(folder / f"{c}.mkv", 4) for c in CAMERAS]
+    source, fragments = videos, ()
+    if fault == "shorter":
+        _write_video(videos[2], 3)
+        fragments = ("right.mkv", "ends after 3 frames")
+    elif fault == "size":
+        _write_video(videos[1], 4, size=(96, 128))
+        fragments = ("differ in size", "center 96x128", "left 128x128")
+    elif fault == "not-a-video":
+        videos[0].write_text("not a video\n")
+        fragments = ("left.mkv", "not a video OpenCV can read")
+    elif fault == "missing":
+        videos[1].unlink()
+        fragments = ("center.mkv", "no such file")
+    elif fault == "directory":
+        source = [videos[0], folder, videos[2]]
+        fragments = ("is a directory, not a video file",)
+    elif fault == "two-of-three":
+        videos[2].unlink()
+        source, fragments = [folder], ("right.mkv missing",)
+    elif fault == "paths":
+        source, fragments = videos[:2], ("a sequence folder or three videos", "not 2 paths")
+    assert_fails(capsys, ["track", *source, "--out", tmp_path / "out", "--max-disparity", "40"],
+                 *fragments, progress=fault == "shorter")
     assert not (tmp_path / "out").exists()

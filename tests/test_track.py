@@ -6,8 +6,13 @@ import pytest
 
 from trinocular.hdl.config import StereoConfig
 from trinocular.sim import api
+from trinocular.sim.drive import run_core
+from trinocular.sim.result import StereoResult
 from trinocular.sim.sequence import Motion, render_sequence
-from trinocular.sim.track import Tracker, TrackerParams, track
+from trinocular.sim.track import Tracker, TrackerParams, follow, track
+
+from conftest import SMALL as CORE
+from test_faults import SLOT, camera_streams
 
 CONFIG = StereoConfig()
 SCALE = CONFIG.distance_scale_m         # 192 m·px
@@ -115,3 +120,52 @@ def test_a_vehicle_that_leaves_gives_no_false_speed():
     dropped = after[lost + params.max_age:]
     assert dropped and all(e.speed_mps is None and e.age is None for e in dropped)
     assert all(not e.found for e in after[lost:])
+
+
+def test_a_frame_the_core_faults_keeps_the_estimate(small_images):
+    # Five frames of one road scene through the whole core in the Amaranth simulator, the
+    # cameras running free; the centre camera's second frame is cut short. The core reports
+    # that frame with `fault` (and a zero result), and not the third at all (the cut is known
+    # only when the third starts, and the core is busy flagging the second then). The tracker
+    # holds the first frame's estimate over both, its age growing, and takes the fourth.
+    triplets = [small_images["road"]] * 5
+    cut = camera_streams(triplets, lambda n, camera, sent:
+                         sent[:500] if (n, camera) == (1, "center") else sent)
+    frames = run_core(CORE, [], streams=cut, slot_cycles=SLOT, max_cycles=7 * SLOT)
+    assert [(f["frame"], f["fault"]) for f in frames] == [
+        (1, False), (2, True), (4, False), (5, False)]
+    reported = {f["frame"]: StereoResult(config=CORE, backend="amaranth", maps={},
+                                         fault=f["fault"], **f["result"]) for f in frames}
+    results = [reported.get(n) for n in range(1, 6)]
+    reference = api.run(CORE, *triplets[0], backend="numpy")
+    assert reference.found
+    for r in (results[0], *results[3:]):
+        assert (r.found, r.nearest_disparity) == (True, reference.nearest_disparity)
+    assert not results[1].found
+
+    rows = follow(results, TrackerParams())
+    assert [row.fault for row in rows] == [False, True, False, False, False]
+    first, faulted, missing, after, _ = (row.estimate for row in rows)
+    for age, held in enumerate((faulted, missing), start=1):
+        assert not held.found and held.disparity is None and held.age == age
+        assert (held.filtered_distance_m, held.speed_mps, held.ttc_s) == (
+            first.filtered_distance_m, first.speed_mps, first.ttc_s)
+    assert after.found and after.age == 0 and after.speed_mps == 0.0
+    assert rows[1].values()["fault"] == 1 and "fault" in rows[1].text()
+    assert rows[2].values()["fault"] == 0 and "nothing" in rows[2].text()
+
+
+def test_follow_takes_frames_the_core_did_not_report():
+    seen = StereoResult(config=CONFIG, backend="numpy", maps={}, nearest_disparity=10,
+                        found=True, peak_count=9, distance_cm=1920)
+    nothing = StereoResult(config=CONFIG, backend="numpy", maps={}, nearest_disparity=0,
+                           found=False, peak_count=0, distance_cm=0)
+    rows = follow([None, seen, None, nothing, seen], TrackerParams(fps=5.0),
+                  truth=lambda k: {"true_distance_m": float(k)})
+    estimates = [row.estimate for row in rows]
+    assert estimates[0].filtered_distance_m is None and estimates[0].age is None
+    assert estimates[1].note == "new track" and estimates[1].distance_m == pytest.approx(19.2)
+    assert [e.age for e in estimates[1:]] == [0, 1, 2, 0]
+    assert [row.time_s for row in rows] == [0.0, 0.2, 0.4, 0.6, 0.8]
+    assert [row.true_distance_m for row in rows] == [0.0, 1.0, 2.0, 3.0, 4.0]
+    assert not any(row.fault for row in rows)

@@ -26,9 +26,9 @@ def assert_same_maps(result, reference):
     for name in MAP_DTYPES:
         np.testing.assert_array_equal(result.maps[name], reference.maps[name], err_msg=name)
         assert result.maps[name].dtype == reference.maps[name].dtype, name
-    assert (result.found, result.nearest_disparity, result.peak_count, result.distance_cm) == (
-        reference.found, reference.nearest_disparity, reference.peak_count,
-        reference.distance_cm)
+    assert (result.found, result.nearest_disparity, result.peak_count, result.distance_cm,
+            result.fault) == (reference.found, reference.nearest_disparity,
+                              reference.peak_count, reference.distance_cm, reference.fault)
 
 
 @pytest.fixture(scope="session")
@@ -169,3 +169,26 @@ def test_full_frame_of_the_keep_up_configuration_equals_the_model():
     result = api.run(keep_up, *images, backend="verilator", gaps=0.1, stalls=0.2, seed=3)
     assert_same_maps(result, reference)
     assert result.found
+
+
+def test_track_through_the_verilog_equals_the_model(full_build, tmp_path, capsys):
+    # A rendered approach, 256 x 256, tracked through the exported Verilog: every cell of
+    # track.csv as the numpy model's (whole frames: no fault).
+    import csv
+
+    from test_cli_errors import call
+    sequence = tmp_path / "approach"
+    status, _, err = call(capsys, "scene", "--sequence", "approach", "--frames", "4",
+                          "--distance", "25", "--closing-speed", "10", "--out", sequence)
+    assert status == 0, err
+    tables = {}
+    for backend in ("numpy", "verilator"):
+        status, _, err = call(capsys, "track", sequence, "--backend", backend, "--out",
+                              tmp_path / backend)
+        assert status == 0, err
+        with open(tmp_path / backend / "track.csv", newline="") as f:
+            tables[backend] = list(csv.DictReader(f))
+    assert tables["verilator"] == tables["numpy"]
+    assert len(tables["numpy"]) == 4
+    assert all(row["fault"] == "0" for row in tables["verilator"])
+    assert sum(row["found"] == "1" for row in tables["verilator"]) >= 3

@@ -8,7 +8,7 @@
 //   3 × width·height bytes of pixels (left, center, right), 3 × width·height bytes of idle
 //   cycles before each pixel, u32 stall_length and stall_length bytes of o__ready (cyclic).
 // OUTPUT: u64 cycles, u64 first_pixel_cycle, u64 last_map_cycle, u64 done_cycle, u64 result,
-//   u64 nanoseconds spent in the cycle loop,
+//   u64 fault (both sampled with done), u64 nanoseconds spent in the cycle loop,
 //   width·height u64 map payloads, bins u64 histogram payloads, then for each camera
 //   width·height u64 each of gradient, edges and segment payloads.
 // The cycle a value is sampled is the cycle the Amaranth testbenches sample it: inputs set,
@@ -77,7 +77,7 @@ int main(int argc, char **argv) {
     histogram.reserve(bins);
     Tap taps[9];
     for (Tap &t : taps) t.values.reserve(pixels);
-    uint64_t result = 0, cycle = 0, first_cycle = 0, last_map = 0, done_cycle = 0;
+    uint64_t result = 0, fault = 0, cycle = 0, first_cycle = 0, last_map = 0, done_cycle = 0;
     bool done = false, started = false;
 
     top.clk = 0;
@@ -102,7 +102,7 @@ int main(int argc, char **argv) {
             last_map = cycle;
         }
         if (top.PORT(histogram, valid) && histogram.size() < bins) histogram.push_back(top.PORT(histogram, payload));
-        if (top.done && !done) { done = true; result = top.result; done_cycle = cycle; }
+        if (top.done && !done) { done = true; result = top.result; fault = top.fault; done_cycle = cycle; }
         taps[0].take(top.PORT(left_gradient, valid), top.PORT(left_gradient, payload));
         taps[1].take(top.PORT(left_edges, valid), top.PORT(left_edges, payload));
         taps[2].take(top.PORT(left_segments, valid), top.PORT(left_segments, payload));
@@ -128,8 +128,8 @@ int main(int argc, char **argv) {
 
     FILE *out = std::fopen(argv[2], "wb");
     if (!out) die("cannot open output");
-    uint64_t head[6] = {cycle, first_cycle, last_map, done_cycle, result, loop_ns};
-    std::fwrite(head, sizeof head[0], 6, out);
+    uint64_t head[7] = {cycle, first_cycle, last_map, done_cycle, result, fault, loop_ns};
+    std::fwrite(head, sizeof head[0], 7, out);
     std::fwrite(map.data(), sizeof map[0], map.size(), out);
     std::fwrite(histogram.data(), sizeof histogram[0], histogram.size(), out);
     for (Tap &t : taps) std::fwrite(t.values.data(), sizeof t.values[0], t.values.size(), out);
