@@ -341,6 +341,7 @@ def cmd_demo(args):
 
 
 def cmd_track(args):
+    from ..hdl.tracker import check_fixed_params
     from .sequence import SequenceVideos, read_sequence, read_videos
     from .track import TrackerParams, follow, write_track
 
@@ -357,6 +358,8 @@ def cmd_track(args):
         params = TrackerParams(fps=fps, max_age=args.max_age,
                                sigma_disparity_px=args.sigma_disparity,
                                sigma_accel_mps2=args.sigma_accel)
+        if args.filter == "fixed":
+            check_fixed_params(params)
     except ValueError as exc:
         raise InputError(str(exc)) from None
     base = sequence.config.to_dict() if sequence.config is not None else {}
@@ -375,14 +378,15 @@ def cmd_track(args):
             bar.update()
 
     try:
-        rows = follow(results(), params, truth=sequence.truth)
+        rows = follow(results(), params, truth=sequence.truth, fixed=args.filter == "fixed")
     finally:
         bar.close()
     what = "video" if isinstance(sequence, SequenceVideos) else "folder"
     with staged_folder(out, last="track.json") as stage:
         summary = write_track(stage, rows, config, params, backend=args.backend,
-                              source=sequence.path)
-    print(f"trinocular track ({args.backend}): {len(rows)} {what} frames at {fps:g} "
+                              source=sequence.path, tracker=args.filter)
+    print(f"trinocular track ({args.backend}, {args.filter} filter): {len(rows)} {what} "
+          f"frames at {fps:g} "
           f"frames/s, {config.width}x{config.height}, Dmax {config.max_disparity}")
     print("  frame  time_s  d   distance  filtered  speed     ttc      age  note")
     for row in rows:
@@ -591,6 +595,10 @@ def build_parser():
                    help="disparity error of one measurement (default %(default)s)")
     p.add_argument("--sigma-accel", type=_parse_float, default=3.0, metavar="M/S2",
                    help="relative acceleration the filter allows (default %(default)s)")
+    p.add_argument("--filter", choices=("kalman", "fixed"), default="kalman",
+                   help="kalman: the floating-point Kalman filter; fixed: the gateware gap "
+                        "tracker's fixed-point alpha-beta filter, bit for bit (its model; "
+                        "max-age at most 14) (default %(default)s)")
     _add_config_flags(p)
     p.set_defaults(func=cmd_track)
 

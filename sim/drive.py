@@ -26,6 +26,7 @@ __all__ = [
     "run_window_unit",
     "run_feature_extractors", "FEATURE_PORTS", "collect_ready", "run_core", "field_reader",
     "run_matcher", "run_post_filter", "camera_gaps", "ready_pattern", "feature_frame",
+    "run_tracker", "TRACKER_FIELDS",
 ]
 
 #: Simulated clock period, seconds (a 100 MHz pixel clock; only VCD time stamps depend on it).
@@ -694,3 +695,51 @@ def run_post_filter(config, disparities):
 
     simulate(dut, producer, finisher, background=[consumer])
     return [tuple(item) for item in out]
+
+
+#: The fields of :func:`~trinocular.hdl.tracker.tracker_output_layout`, as run_tracker reads them.
+TRACKER_FIELDS = ("track", "speed_valid", "gap_cm", "closing_speed_cms", "age")
+
+
+def run_tracker(config, params, inputs, *, gaps=0.0, seed=0):
+    """Run per-frame results through the :class:`~trinocular.hdl.tracker.GapTracker`.
+
+    ``inputs`` is a list of dicts of :func:`~trinocular.hdl.tracker.tracker_input_layout`'s
+    fields; ``gaps`` is the probability of idle cycles between them. Returns, per input, the
+    unit's output (a dict of :data:`TRACKER_FIELDS`) and the cycles from the input's handshake
+    to its output.
+    """
+    from ..hdl.tracker import GapTracker
+
+    dut = GapTracker(config, params)
+    rng = np.random.default_rng(seed)
+    out, taken = [], []
+    clock = [0]
+
+    async def producer(ctx):
+        for item in inputs:
+            ctx.set(dut.i.valid, 0)
+            while rng.random() < gaps:
+                await ctx.tick()
+            ctx.set(dut.i.valid, 1)
+            for name, value in item.items():
+                ctx.set(getattr(dut.i.payload, name), value)
+            await ctx.tick().until(dut.i.ready)
+        ctx.set(dut.i.valid, 0)
+
+    async def consumer(ctx):
+        async for _, _, valid, ready, i_valid, payload in ctx.tick().sample(
+                dut.o.valid, dut.i.ready, dut.i.valid, dut.o.payload):
+            if i_valid and ready:
+                taken.append(clock[0])
+            if valid:
+                out.append(({name: int(getattr(payload, name)) for name in TRACKER_FIELDS},
+                            clock[0] - taken[len(out)]))
+            clock[0] += 1
+
+    async def finisher(ctx):
+        while len(out) < len(inputs):
+            await ctx.tick()
+
+    simulate(dut, producer, finisher, background=[consumer])
+    return out

@@ -13,6 +13,7 @@ from ..hdl.post_filter import PostFilter
 from ..hdl.segment_filter import SegmentFilter
 from ..hdl.tables import gradient_table
 from ..hdl.thinning import Thinning
+from ..hdl.tracker import GapTracker
 
 __all__ = ["UNITS", "make_unit", "ports_of", "to_verilog"]
 
@@ -26,6 +27,8 @@ UNITS = {
     "segment_filter": lambda c: SegmentFilter(c.width, c.height, c.segment_min_pixels),
     "matcher": Matcher,
     "post_filter": PostFilter,
+    # After the post filter, outside the core: the gap tracker (default TrackerParams).
+    "tracker": GapTracker,
     # The board top with its camera ports (`trinocular build` adds the pins, or the test source).
     "board": BoardTop,
 }

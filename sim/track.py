@@ -47,57 +47,20 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["TrackerParams", "Estimate", "Tracker", "track", "follow", "TrackRow", "CSV_COLUMNS",
-           "write_track"]
+from ..hdl.tables import distance_table
+from ..hdl.tracker import (
+    FRACTION_BITS,
+    GAIN_BITS,
+    GAP_BITS,
+    HITS_MAX,
+    RATE_BITS,
+    SPEED_BITS,
+    TrackerParams,
+    tracker_tables,
+)
 
-
-@dataclass(frozen=True)
-class TrackerParams:
-    """The tracker's constants (defaults measured with ``scripts/track_accuracy.py``).
-
-    Parameters
-    ----------
-    fps : float
-        Frames per second (default 10, the paper's rate).
-    sigma_disparity_px : float
-        Disparity error of one measurement in pixels (default 0.5).
-    sigma_accel_mps2 : float
-        Relative acceleration the constant-velocity model absorbs (default 3 m/s²: less lags
-        braking more, more lets quantisation steps through as speed).
-    init_speed_sigma_mps : float
-        Uncertainty of the speed when a track starts at rest (default 10 m/s).
-    max_age : int
-        Frames without a measurement a track survives (default 5, half a second at 10/s).
-    gate_px, gate_fraction : float
-        A measurement more than ``gate_px + gate_fraction·d`` from the predicted disparity
-        is off the track (defaults 1.5 px and 0.1).
-    min_closing_mps : float
-        Closing speed below which no time to collision is given (default 0.5 m/s).
-    """
-
-    fps: float = 10.0
-    sigma_disparity_px: float = 0.5
-    sigma_accel_mps2: float = 3.0
-    init_speed_sigma_mps: float = 10.0
-    max_age: int = 5
-    gate_px: float = 1.5
-    gate_fraction: float = 0.1
-    min_closing_mps: float = 0.5
-
-    def __post_init__(self):
-        for name in ("fps", "sigma_disparity_px", "sigma_accel_mps2", "init_speed_sigma_mps"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int | float) or \
-                    not math.isfinite(value) or not value > 0:
-                raise ValueError(f"{name} must be a positive number, not {value!r}")
-        for name in ("gate_px", "gate_fraction", "min_closing_mps"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int | float) or \
-                    not math.isfinite(value) or value < 0:
-                raise ValueError(f"{name} must be a non-negative number, not {value!r}")
-        if isinstance(self.max_age, bool) or not isinstance(self.max_age, int) or \
-                self.max_age < 0:
-            raise ValueError(f"max_age must be a non-negative integer, not {self.max_age!r}")
+__all__ = ["TrackerParams", "Estimate", "Tracker", "FixedTracker", "track", "track_fixed",
+           "follow", "TrackRow", "CSV_COLUMNS", "write_track"]
 
 
 @dataclass(frozen=True)
@@ -244,7 +207,124 @@ def track(disparities, distance_scale_m, params=TrackerParams()):
     return [tracker.update(d) for d in disparities]
 
 
-def follow(results, params=TrackerParams(), truth=None):
+def track_fixed(disparities, config, params=TrackerParams()):
+    """:func:`track` with the gateware's :class:`FixedTracker` (distances from the table)."""
+    tracker = FixedTracker(config, params)
+    return [tracker.estimate(d) for d in disparities]
+
+
+def _clamp(value, low, high):
+    return max(low, min(high, value))
+
+
+class FixedTracker:
+    """The gateware's gap tracker (:class:`trinocular.hdl.tracker.GapTracker`), rule for rule:
+    the executable specification of the fixed-point filter in that module's docstring.
+
+    Parameters
+    ----------
+    config : StereoConfig
+        ``max_disparity`` and ``f·B``, for the tables.
+    params : TrackerParams
+        As the unit takes them (``max_age`` at most 14).
+    """
+
+    def __init__(self, config, params=TrackerParams()):
+        self.params = params
+        self.tables = tracker_tables(config, params)
+        self.scale = config.distance_scale_m
+        self.distance_cm = distance_table(config)
+        self.track = False
+        self.x = self.v = self.age = self.hits = 0
+        self.candidate = None
+
+    def _start(self, z):
+        self.track, self.x, self.v, self.age, self.hits = True, z << FRACTION_BITS, 0, 0, 1
+
+    def _miss(self):
+        """One more frame without a measurement; True if that drops the track."""
+        if not self.track:
+            return False
+        self.age += 1
+        if self.age > self.params.max_age:
+            self.track = False
+            return True
+        return False
+
+    def update(self, found, fault, disparity, distance_cm, elapsed=1):
+        """Take one frame's result; returns ``(outputs, note)``: the unit's output fields
+        (``track``, ``speed_valid``, ``gap_cm``, ``closing_speed_cms``, ``age``) and what
+        happened (``"new track"``, ``"outlier"``, ``"dropped"``, ``"outlier, track dropped"``
+        or ``""``), as :meth:`Tracker.update` says it."""
+        tables, fb, max_age = self.tables, FRACTION_BITS, self.params.max_age
+        elapsed = max(elapsed, 1)
+        candidate, self.candidate = (self.candidate if elapsed == 1 else None), None
+        note = ""
+        # Rule 1: frames the core did not report are misses.
+        if self.track:
+            self.age += elapsed - 1
+            if self.age > max_age:
+                self.track, note = False, "dropped"
+        z, d = distance_cm, disparity
+        if not (found and not fault and d != 0):                        # rule 2
+            if self._miss():
+                note = "dropped"
+        elif not self.track:                                            # rule 3
+            self._start(z)
+            note = "new track"
+        else:                                                           # rule 4
+            delta = self.age + 1
+            predicted = self.x + self.v * delta
+            error = (z << fb) - predicted
+            gate = int(tables["gate"][d])
+            if abs(error) <= gate << fb:
+                n = min(self.hits + 1, HITS_MAX)
+                alpha = max(int(tables["alpha"][d, delta - 1]), int(tables["start_alpha"][n]))
+                beta = max(int(tables["beta"][d, delta - 1]),
+                           int(tables["start_beta"][n, delta - 1]))
+                self.x = _clamp(predicted + ((alpha * error) >> GAIN_BITS), 0,
+                                (1 << GAP_BITS) - 1)
+                self.v = _clamp(self.v + ((beta * error) >> GAIN_BITS),
+                                -(1 << (RATE_BITS - 1)), (1 << (RATE_BITS - 1)) - 1)
+                self.age, self.hits = 0, n
+            elif candidate is not None and abs(z - candidate) <= gate:
+                self._start(z)
+                note = "new track"
+            else:
+                self.candidate = z
+                note = "outlier, track dropped" if self._miss() else "outlier"
+        return self.outputs(), note
+
+    def estimate(self, disparity, distance_cm=None, fault=False, elapsed=1):
+        """:meth:`update` for a frame's disparity (``None``: nothing found), as an
+        :class:`Estimate` in metres (``distance_cm`` defaults to the distance table's)."""
+        found = disparity is not None
+        if found and distance_cm is None:
+            distance_cm = int(self.distance_cm[disparity])
+        outputs, note = self.update(found, fault, disparity or 0, distance_cm or 0, elapsed)
+        measured = self.scale / disparity if found and not fault else None
+        if not outputs["track"]:
+            return Estimate(found and not fault, disparity if found and not fault else None,
+                            measured, None, None, None, None, note)
+        gap = outputs["gap_cm"] / 100
+        speed = outputs["closing_speed_cms"] / 100 if outputs["speed_valid"] else None
+        ttc = gap / speed if speed is not None and speed > self.params.min_closing_mps else None
+        return Estimate(found and not fault, disparity if found and not fault else None,
+                        measured, gap, speed, ttc, outputs["age"], note)
+
+    def outputs(self):
+        """The unit's ``o`` payload as a dict."""
+        if not self.track:
+            return {"track": 0, "speed_valid": 0, "gap_cm": 0, "closing_speed_cms": 0, "age": 0}
+        speed = (-self.v * self.tables["fps_q8"]) >> (FRACTION_BITS + 8)
+        moving = self.hits >= 2
+        return {"track": 1, "speed_valid": int(moving), "gap_cm": self.x >> FRACTION_BITS,
+                "closing_speed_cms": _clamp(speed, -(1 << (SPEED_BITS - 1)),
+                                            (1 << (SPEED_BITS - 1)) - 1) if moving else 0,
+                "age": self.age}
+
+
+def follow(results, params=TrackerParams(), truth=None, fixed=False):
     """Track the frames of a sequence as the core reported them: one :class:`TrackRow` per
     :class:`~trinocular.sim.result.StereoResult` (any backend's), in order.
 
@@ -254,16 +334,22 @@ def follow(results, params=TrackerParams(), truth=None):
     at all (it was busy when the frame started, as with the frame after a fault; the core's
     ``frame`` numbers show the gap). ``f·B`` comes from the first result's configuration.
     ``truth(k)``, if given, is frame ``k``'s ``truth.json`` (or ``None``). ``results`` may be an
-    iterator: each frame is tracked as it comes.
+    iterator: each frame is tracked as it comes. ``fixed`` tracks with the gateware's
+    :class:`FixedTracker` (the result's ``distance_cm`` its measurement) instead of the
+    floating-point :class:`Tracker`.
     """
     tracker, rows = None, []
     for k, result in enumerate(results):
         if tracker is None and result is not None:
-            tracker = Tracker(result.config.distance_scale_m, params)
+            tracker = (FixedTracker(result.config, params) if fixed else
+                       Tracker(result.config.distance_scale_m, params))
         fault = result is not None and bool(result.fault)
         found = result is not None and result.found and not fault
         if tracker is None:         # nothing reported yet: no track, as update(None) says
             estimate = Estimate(False, None, None, None, None, None, None)
+        elif fixed:
+            estimate = tracker.estimate(result.nearest_disparity if found else None,
+                                        result.distance_cm if found else None)
         else:
             estimate = tracker.update(result.nearest_disparity if found else None)
         rows.append(TrackRow(k, k / params.fps, estimate,
@@ -330,7 +416,7 @@ def _cell(value):
     return str(value)
 
 
-def write_track(out_dir, rows, config, params, *, backend, source):
+def write_track(out_dir, rows, config, params, *, backend, source, tracker="kalman"):
     """Write ``track.csv``, ``track.png`` and, last, ``track.json`` (a summary) into
     ``out_dir``; returns the summary."""
     from .pictures import track_picture
@@ -343,10 +429,11 @@ def write_track(out_dir, rows, config, params, *, backend, source):
             values = row.values()
             writer.writerow([_cell(values[c]) for c in CSV_COLUMNS])
     track_picture(rows, out / "track.png", title=f"{Path(source).name}: {backend} backend, "
-                  f"{config.width}x{config.height}, {params.fps:g} frames/s")
+                  f"{tracker} filter, {config.width}x{config.height}, {params.fps:g} frames/s")
     summary = {"source": str(source), "frames": len(rows),
                "found_frames": sum(r.estimate.found for r in rows),
                "fault_frames": sum(r.fault for r in rows), "backend": backend,
+               "filter": tracker,
                "params": asdict(params), "config": config.to_dict()}
     (out / "track.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary

@@ -11,7 +11,7 @@ from trinocular.hdl.config import StereoConfig
 from trinocular.hdl.core import StereoCore
 from trinocular.sim import api, verilated
 from trinocular.sim.drive import run_core
-from trinocular.sim.export import to_verilog
+from trinocular.sim.export import make_unit, to_verilog
 from trinocular.sim.result import MAP_DTYPES
 from trinocular.sim.scene import SceneSpec, render_scene
 
@@ -90,14 +90,15 @@ def test_second_build_reuses_the_cache(full_build):
     assert not built and path == full_build[0] and path.exists()
 
 
-def test_lint(tmp_path):
+@pytest.mark.parametrize("unit", ["core", "tracker"])
+def test_lint(tmp_path, unit):
     # Waived, all from Yosys's Verilog writer, none from the design: WIDTHEXPAND/WIDTHTRUNC
     # (it relies on Verilog's implicit extension and truncation of operands), CASEINCOMPLETE
     # (its `casez` statements assign a default before the case).
-    path = tmp_path / "core.v"
-    path.write_text(to_verilog(StereoCore(SMALL), "trinocular_core"))
+    path = tmp_path / f"{unit}.v"
+    path.write_text(to_verilog(make_unit(unit, SMALL), f"trinocular_{unit}"))
     proc = subprocess.run([verilated.verilator_command(), "--lint-only", str(path),
-                           "--top-module", "trinocular_core", "-Wno-WIDTHEXPAND",
+                           "--top-module", f"trinocular_{unit}", "-Wno-WIDTHEXPAND",
                            "-Wno-WIDTHTRUNC", "-Wno-CASEINCOMPLETE"],
                           capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr[-2000:]
