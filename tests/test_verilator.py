@@ -9,6 +9,7 @@ import pytest
 
 from trinocular.hdl.config import StereoConfig
 from trinocular.hdl.core import StereoCore
+from trinocular.hdl.tracker import GapTracker, TrackerParams
 from trinocular.sim import api, verilated
 from trinocular.sim.drive import run_core
 from trinocular.sim.export import make_unit, to_verilog
@@ -17,6 +18,7 @@ from trinocular.sim.scene import SceneSpec, render_scene
 
 from conftest import SMALL, tsukuba_triplet
 from test_cli import assert_one_line_error, trinocular
+from test_tracker import model_outputs, random_inputs
 
 FULL = StereoConfig()
 
@@ -193,3 +195,18 @@ def test_track_through_the_verilog_equals_the_model(full_build, tmp_path, capsys
     assert len(tables["numpy"]) == 4
     assert all(row["fault"] == "0" for row in tables["verilator"])
     assert sum(row["found"] == "1" for row in tables["verilator"]) >= 3
+
+
+@pytest.mark.parametrize("params", [TrackerParams(), TrackerParams(max_age=14, fps=25.0)],
+                         ids=["defaults", "max-age-14-25fps"])
+def test_the_tracker_verilog_equals_the_model(params):
+    # Thousands of frames of a wandering lead vehicle with stray peaks, faults, losses and
+    # frames not reported, through the exported Verilog of the gap tracker: every output.
+    inputs = random_inputs(np.random.default_rng(7), 3000)
+    outputs = verilated.run_tracker(FULL, params, inputs, gaps=0.3, quiet=True)
+    expected = model_outputs(FULL, params, inputs)
+    assert len(outputs) == len(expected)
+    for k, ((got, latency), want) in enumerate(zip(outputs, expected)):
+        assert got == want, k
+        assert latency == GapTracker.LATENCY
+    assert any(o["closing_speed_cms"] < 0 for o in expected)
