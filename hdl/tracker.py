@@ -78,6 +78,8 @@ RATE_BITS = 24
 SPEED_BITS = 16
 #: Where ``hits`` saturates: the growing-memory start's last ``n``.
 HITS_MAX = 15
+#: Width of ``FPS_Q8`` (fps up to 255).
+FPS_BITS = 16
 
 
 @dataclass(frozen=True)
@@ -209,10 +211,43 @@ def _clamp(value, low, high):
     return Mux(value < low, low, Mux(value > high, high, value))
 
 
+class SerialMultiplier(wiring.Component):
+    """``a × b`` (``a`` unsigned, ``b`` signed) by shift and add, one bit of ``a`` a cycle.
+
+    ``start`` takes the operands; ``product`` is exact :attr:`cycles` cycles later, when
+    ``busy`` falls, and held until the next ``start``. The tracker updates once a frame, so a
+    multiplier per product would be area spent on nothing: one adder a product does it.
+    """
+
+    def __init__(self, a_width, b_width):
+        self.cycles = a_width
+        super().__init__({
+            "a": In(a_width),
+            "b": In(signed(b_width)),
+            "start": In(1),
+            "product": Out(signed(a_width + b_width)),
+            "busy": Out(1),
+        })
+
+    def elaborate(self, platform):
+        m = Module()
+        a = Signal.like(self.a)
+        b = Signal(signed(len(self.a) + len(self.b)))
+        count = Signal(range(self.cycles + 1))
+        m.d.comb += self.busy.eq(count != 0)
+        with m.If(self.start):
+            m.d.sync += [a.eq(self.a), b.eq(self.b), self.product.eq(0),
+                         count.eq(self.cycles)]
+        with m.Elif(self.busy):
+            m.d.sync += [self.product.eq(self.product + Mux(a[0], b, 0)),
+                         a.eq(a >> 1), b.eq(b << 1), count.eq(count - 1)]
+        return m
+
+
 class GapTracker(wiring.Component):
     """The fixed-point gap tracker of the module docstring.
 
-    Takes one input a frame; its track leaves on ``o`` :attr:`LATENCY` (8) cycles after the
+    Takes one input a frame; its track leaves on ``o`` :attr:`latency` cycles after the
     input's handshake, and the unit takes the next input the cycle after (the core gives one
     a frame).
 
@@ -232,14 +267,18 @@ class GapTracker(wiring.Component):
         The track after each input, valid for one cycle.
     """
 
-    #: Cycles from an input's handshake to its output.
-    LATENCY = 8
 
     def __init__(self, config, params=TrackerParams()):
         self.config = require_config(config)
         check_fixed_params(params)
         self.params = params
         self.tables = tracker_tables(self.config, params)
+        #: Width of the gains (17 bits: ``START_ALPHA[2]`` is 1.0, 2¹⁶).
+        self.gain_width = max(int(self.tables[name].max()) for name in
+                              ("alpha", "beta", "start_alpha", "start_beta")).bit_length()
+        #: Cycles from an input's handshake to its output: eleven states, and the
+        #: shift-and-add multipliers' bits (v·Δ, α·e and β·e side by side, v·FPS_Q8).
+        self.latency = 11 + FPS_BITS + self.gain_width + FPS_BITS
         super().__init__({
             "i": In(stream.Signature(tracker_input_layout(self.config))),
             "o": Out(stream.Signature(tracker_output_layout(), always_ready=True)),
@@ -250,8 +289,7 @@ class GapTracker(wiring.Component):
         config, params, tables = self.config, self.params, self.tables
         deltas = params.max_age + 1
         fb = FRACTION_BITS
-        gain_shape = range(max(int(tables[name].max()) for name in
-                               ("alpha", "beta", "start_alpha", "start_beta")) + 1)
+        gain_shape = self.gain_width
         gain_layout = data.StructLayout({"alpha": gain_shape, "beta": gain_shape,
                                          "gate": DISTANCE_BITS})
         start_layout = data.StructLayout({"alpha": gain_shape, "beta": gain_shape})
@@ -308,8 +346,13 @@ class GapTracker(wiring.Component):
         small = Signal(signed(GAP_BITS + 2))
         in_gate = Signal()
         near_candidate = Signal()
-        x_step = Signal(signed(GAP_BITS + 2 + GAIN_BITS + 2))
-        v_step = Signal(signed(GAP_BITS + 2 + GAIN_BITS + 2))
+        # Three shift-and-add multipliers: v·Δ (then v·FPS_Q8), α·e and β·e.
+        gain_width = self.gain_width
+        m.submodules.by_v = by_v = SerialMultiplier(FPS_BITS, RATE_BITS)
+        m.submodules.by_alpha = by_alpha = SerialMultiplier(gain_width, len(small))
+        m.submodules.by_beta = by_beta = SerialMultiplier(gain_width, len(small))
+        x_step = by_alpha.product >> GAIN_BITS
+        v_step = by_beta.product >> GAIN_BITS
 
         limit = (1 << GAP_BITS) + 1
         speed = Signal(signed(RATE_BITS + 10))
@@ -339,9 +382,13 @@ class GapTracker(wiring.Component):
                 m.d.sync += delta.eq(Mux(aged > params.max_age, 1, aged + 1))
                 m.next = "PREDICT"
             with m.State("PREDICT"):
-                # The tables' addresses (d, Δ) and (n, Δ) are set; their data come next.
-                m.d.sync += moved.eq(v * delta)
-                m.next = "ERROR"
+                # The tables' addresses (d, Δ) and (n, Δ) are set; their data follow.
+                m.d.comb += [by_v.a.eq(delta), by_v.b.eq(v), by_v.start.eq(1)]
+                m.next = "MOVE"
+            with m.State("MOVE"):
+                with m.If(~by_v.busy):
+                    m.d.sync += moved.eq(by_v.product)
+                    m.next = "ERROR"
             with m.State("ERROR"):
                 m.d.sync += [
                     predicted.eq(x + moved),
@@ -364,9 +411,12 @@ class GapTracker(wiring.Component):
                 ]
                 m.next = "PRODUCT"
             with m.State("PRODUCT"):
-                m.d.sync += [x_step.eq((alpha * small) >> GAIN_BITS),
-                             v_step.eq((beta * small) >> GAIN_BITS)]
-                m.next = "UPDATE"
+                m.d.comb += [by_alpha.a.eq(alpha), by_alpha.b.eq(small), by_alpha.start.eq(1),
+                             by_beta.a.eq(beta), by_beta.b.eq(small), by_beta.start.eq(1)]
+                m.next = "STEP"
+            with m.State("STEP"):
+                with m.If(~by_alpha.busy):
+                    m.next = "UPDATE"
             with m.State("UPDATE"):
                 start = Signal()
                 miss = Signal()
@@ -397,9 +447,12 @@ class GapTracker(wiring.Component):
                         m.d.sync += age.eq(aged + 1)
                 m.next = "SPEED"
             with m.State("SPEED"):
-                # −v·FPS_Q8 as v·(−FPS_Q8): no negation before the multiplier.
-                m.d.sync += speed.eq((v * -tables["fps_q8"]) >> (fb + 8))
-                m.next = "OUTPUT"
+                m.d.comb += [by_v.a.eq(tables["fps_q8"]), by_v.b.eq(v), by_v.start.eq(1)]
+                m.next = "SCALE"
+            with m.State("SCALE"):
+                with m.If(~by_v.busy):
+                    m.d.sync += speed.eq((-by_v.product) >> (fb + 8))
+                    m.next = "OUTPUT"
             with m.State("OUTPUT"):
                 m.d.comb += self.o.valid.eq(1)
                 m.next = "IDLE"

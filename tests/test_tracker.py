@@ -73,7 +73,7 @@ def test_every_output_equals_the_model(params, seed):
     assert len(outputs) == len(inputs)
     for k, ((got, latency), want) in enumerate(zip(outputs, expected)):
         assert got == want, (k, inputs[max(k - 3, 0):k + 1])
-        assert latency == GapTracker.LATENCY
+        assert latency == GapTracker(CONFIG, params).latency
     # The inputs reach every rule.
     assert {o["track"] for o in expected} == {0, 1}
     assert any(o["speed_valid"] and o["closing_speed_cms"] > 0 for o in expected)
@@ -88,6 +88,8 @@ def test_saturation_is_exact():
               frame(2), frame(95), frame(1)]
     outputs = run_tracker(CONFIG, params, inputs)
     assert [o for o, _ in outputs] == model_outputs(CONFIG, params, inputs)
+    # Eleven states and the multipliers' 16 + 17 + 16 bits.
+    assert {latency for _, latency in outputs} == {60}
 
 
 def test_the_gates_boundaries_are_exact():

@@ -208,5 +208,5 @@ def test_the_tracker_verilog_equals_the_model(params):
     assert len(outputs) == len(expected)
     for k, ((got, latency), want) in enumerate(zip(outputs, expected)):
         assert got == want, k
-        assert latency == GapTracker.LATENCY
+        assert latency == GapTracker(FULL, params).latency
     assert any(o["closing_speed_cms"] < 0 for o in expected)
