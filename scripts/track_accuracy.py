@@ -9,7 +9,11 @@ the numpy model, tracks the disparities and prints, per scenario and seed:
 * cut-in: frames from the vehicle entering the lane to a track within 1 px of disparity of it;
 * leave: frames with a speed after the track is dropped, and any time to collision.
 
-``--sweep`` tries other filter constants on the same disparities (rendering is the slow part).
+Each scenario is tracked twice on the same disparities: by the floating-point Kalman filter
+(``kalman``, what ``trinocular track`` uses) and by the gateware gap tracker's fixed-point
+alpha-beta filter (``fixed``, :class:`~trinocular.sim.track.FixedTracker`, bit-exact with
+:class:`~trinocular.hdl.tracker.GapTracker`), side by side. ``--sweep`` tries other filter
+constants on the same disparities (rendering is the slow part).
 
     python scripts/track_accuracy.py [--seeds 3] [--settle 15] [--sweep]
 """
@@ -21,7 +25,7 @@ from concurrent.futures import ProcessPoolExecutor
 from trinocular.hdl.config import StereoConfig
 from trinocular.sim import api
 from trinocular.sim.sequence import Motion, render_sequence
-from trinocular.sim.track import TrackerParams, track
+from trinocular.sim.track import TrackerParams, track, track_fixed
 
 CONFIG = StereoConfig()
 SCENARIOS = {
@@ -48,9 +52,10 @@ def measure(name, seed):
     return disparities, truths
 
 
-def figures(name, disparities, truths, params, settle):
+def figures(name, disparities, truths, params, settle, fixed=False):
     """The scenario's figures as a dict (see the module docstring)."""
-    estimates = track(disparities, CONFIG.distance_scale_m, params)
+    estimates = (track_fixed(disparities, CONFIG, params) if fixed else
+                 track(disparities, CONFIG.distance_scale_m, params))
     kind = SCENARIOS[name][0].kind
     pairs = list(zip(estimates, truths))
     if kind in ("approach", "braking"):
@@ -99,11 +104,20 @@ def main():
     for params in candidates:
         print(f"sigma_disparity_px {params.sigma_disparity_px}, sigma_accel_mps2 "
               f"{params.sigma_accel_mps2}, max_age {params.max_age}, settle {args.settle}:")
+        worst = {}
         for (name, seed), (disparities, truths) in data.items():
-            found = figures(name, disparities, truths, params, args.settle)
-            text = ", ".join(f"{k} {v:.3f}" if isinstance(v, float) else f"{k} {v}"
-                             for k, v in found.items())
-            print(f"  {name:24} seed {seed}: {text}")
+            for fixed in (False, True):
+                found = figures(name, disparities, truths, params, args.settle, fixed)
+                text = ", ".join(f"{k} {v:.3f}" if isinstance(v, float) else f"{k} {v}"
+                                 for k, v in found.items())
+                print(f"  {name:24} seed {seed} {'fixed ' if fixed else 'kalman'}: {text}")
+                for key, value in found.items():
+                    if isinstance(value, int | float):
+                        slot = worst.setdefault((name, key), {})
+                        slot[fixed] = max(slot.get(fixed, value), value)
+        print("  worst over the seeds (kalman | fixed):")
+        for (name, key), by in worst.items():
+            print(f"    {name:24} {key:24} {by[False]:8.3f} | {by[True]:8.3f}")
 
 
 if __name__ == "__main__":
