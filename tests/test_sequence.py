@@ -239,3 +239,21 @@ def test_track_bad_videos(tmp_path, capsys, fault):
     assert_fails(capsys, ["track", *source, "--out", tmp_path / "out", "--max-disparity", "40"],
                  *fragments, progress=fault == "shorter")
     assert not (tmp_path / "out").exists()
+
+
+def test_track_with_the_fixed_point_filter(sequence, tmp_path, capsys):
+    out = tmp_path / "fixed"
+    status, stdout, err = call(capsys, "track", sequence, "--filter", "fixed", "--out", out)
+    assert status == 0, err
+    assert "fixed filter" in stdout
+    summary = json.loads((out / "track.json").read_text())
+    assert summary["filter"] == "fixed"
+    with open(out / "track.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    # The gateware's outputs are whole centimetres and cm/s.
+    moving = [r for r in rows if r["speed_mps"]]
+    assert moving and all(float(r["filtered_distance_m"]) * 100 == pytest.approx(
+        round(float(r["filtered_distance_m"]) * 100)) for r in moving)
+    assert float(rows[-1]["filtered_distance_m"]) == pytest.approx(11.5, abs=2.0)
+    assert_fails(capsys, ["track", sequence, "--filter", "fixed", "--max-age", "20", "--out",
+                          tmp_path / "bad"], "max_age must be at most 14")
