@@ -34,13 +34,13 @@ not report count as misses, and clear ``candidate``). Then, with ``z`` the frame
    a miss.
 
 ``ALPHA`` is ``round(α·2¹⁶)``, ``BETA`` ``round(β/Δ·2¹⁶)`` (the velocity step per frame), both
-with ``λ`` of ``T = Δ/fps``. The steady state is slow to start at long range (at 40 m, α is
-0.09: a track would take seconds to find its speed), so a young track takes the gains of a
-least-squares line through its ``n`` measurements instead, the "growing memory" start of an
-alpha-beta filter, while they are the larger: ``START_ALPHA[n] = round(2(2n − 1)/(n(n + 1))·2¹⁶)``,
-``START_BETA[n, Δ] = round(6/(n(n + 1))/Δ·2¹⁶)`` (``n = 2``: the line through two points).
-``GATE[d]`` is ``round(100·f·B·g/d²)`` cm, the gap a disparity error
-of ``g = gate_px + gate_fraction·d`` pixels spans. Outputs: ``gap_cm = x >> 8``; the closing
+with ``λ`` of ``T = Δ/fps``. The steady state is slow to start at long range (at 40 m, d = 5,
+α is 0.12 and β 0.007: a track would take seconds to find its speed), so a young track takes
+the gains of a least-squares line through its ``n`` measurements instead, the "growing memory"
+start of an alpha-beta filter, while they are the larger:
+``START_ALPHA[n] = round(2(2n − 1)/(n(n + 1))·2¹⁶)``, ``START_BETA[n, Δ] =
+round(6/(n(n + 1))/Δ·2¹⁶)`` (``n = 2``: the line through two points). ``GATE[d]`` is ``round(100·f·B·g/d²)`` cm, the gap a disparity error of
+``g = gate_px + gate_fraction·d`` pixels spans. Outputs: ``gap_cm = x >> 8``; the closing
 speed ``−v·FPS_Q8 >> 16`` cm/s (``FPS_Q8 = round(256·fps)``), saturated to 16 bits signed,
 ``speed_valid`` once ``hits ≥ 2``. The time to collision (a division) is left to the host.
 
