@@ -39,8 +39,9 @@ with ``λ`` of ``T = Δ/fps``. The steady state is slow to start at long range (
 the gains of a least-squares line through its ``n`` measurements instead, the "growing memory"
 start of an alpha-beta filter, while they are the larger:
 ``START_ALPHA[n] = round(2(2n − 1)/(n(n + 1))·2¹⁶)``, ``START_BETA[n, Δ] =
-round(6/(n(n + 1))/Δ·2¹⁶)`` (``n = 2``: the line through two points). ``GATE[d]`` is ``round(100·f·B·g/d²)`` cm, the gap a disparity error of
-``g = gate_px + gate_fraction·d`` pixels spans. Outputs: ``gap_cm = x >> 8``; the closing
+round(6/(n(n + 1))/Δ·2¹⁶)`` (``n = 2``: the line through two points). ``GATE[d]`` is
+``round(100·f·B·g/d²)`` cm, the gap a disparity error of ``g = gate_px + gate_fraction·d``
+pixels spans. Outputs: ``gap_cm = x >> 8``; the closing
 speed ``−v·FPS_Q8 >> 16`` cm/s (``FPS_Q8 = round(256·fps)``), saturated to 16 bits signed,
 ``speed_valid`` once ``hits ≥ 2``. The time to collision (a division) is left to the host.
 
