@@ -386,8 +386,8 @@ def cmd_track(args):
         summary = write_track(stage, rows, config, params, backend=args.backend,
                               source=sequence.path, tracker=args.filter)
     print(f"trinocular track ({args.backend}, {args.filter} filter): {len(rows)} {what} "
-          f"frames at {fps:g} "
-          f"frames/s, {config.width}x{config.height}, Dmax {config.max_disparity}")
+          f"frames at {fps:g} frames/s, {config.width}x{config.height}, "
+          f"Dmax {config.max_disparity}")
     print("  frame  time_s  d   distance  filtered  speed     ttc      age  note")
     for row in rows:
         print("  " + row.text())
