@@ -21,17 +21,7 @@
 #include <vector>
 #include "Vtrinocular_probe.h"
 #include "verilated.h"
-
-// Verilator spells the `__` of Amaranth's port names (`left__valid`) as `___05F`.
-#define PORT(stream, member) stream##___05F##member
-
-static void die(const char *what) { std::fprintf(stderr, "harness: %s\n", what); std::exit(1); }
-
-template <typename T> static T get(FILE *f) {
-    T value;
-    if (std::fread(&value, sizeof value, 1, f) != 1) die("input file too short");
-    return value;
-}
+#include "harness_io.h"
 
 struct Camera {
     const uint8_t *pixels, *gaps;

@@ -15,17 +15,7 @@
 #include <vector>
 #include "Vtrinocular_tracker.h"
 #include "verilated.h"
-
-// Verilator spells the `__` of Amaranth's port names (`i__valid`) as `___05F`.
-#define PORT(stream, member) stream##___05F##member
-
-static void die(const char *what) { std::fprintf(stderr, "tracker_harness: %s\n", what); std::exit(1); }
-
-template <typename T> static T get(FILE *f) {
-    T value;
-    if (std::fread(&value, sizeof value, 1, f) != 1) die("input file too short");
-    return value;
-}
+#include "harness_io.h"
 
 int main(int argc, char **argv) {
     if (argc != 3) die("usage: tracker_harness INPUT OUTPUT");
