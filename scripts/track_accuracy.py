@@ -13,19 +13,24 @@ Each scenario is tracked twice on the same disparities: by the floating-point Ka
 (``kalman``, what ``trinocular track`` uses) and by the gateware gap tracker's fixed-point
 alpha-beta filter (``fixed``, :class:`~trinocular.sim.track.FixedTracker`, bit-exact with
 :class:`~trinocular.hdl.tracker.GapTracker`), side by side. ``--sweep`` tries other filter
-constants on the same disparities (rendering is the slow part).
+constants on the same disparities (rendering is the slow part). ``--alternatives`` measures
+what was tried against the braking lag (the README's figures): the Kalman filter allowing
+6 m/s², a three-state constant-acceleration filter (here only, as an experiment) and the Kalman
+filter on a sub-pixel disparity, the centroid of the histogram over the peak's neighbours.
 
-    python scripts/track_accuracy.py [--seeds 3] [--settle 15] [--sweep]
+    python scripts/track_accuracy.py [--seeds 3] [--settle 15] [--sweep] [--alternatives]
 """
 
 import argparse
 import itertools
 from concurrent.futures import ProcessPoolExecutor
 
+import numpy as np
+
 from trinocular.hdl.config import StereoConfig
 from trinocular.sim import api
 from trinocular.sim.sequence import Motion, render_sequence
-from trinocular.sim.track import TrackerParams, track, track_fixed
+from trinocular.sim.track import Tracker, TrackerParams, track, track_fixed
 
 CONFIG = StereoConfig()
 SCENARIOS = {
@@ -39,17 +44,75 @@ SCENARIOS = {
 }
 
 
+def centroid(disparity, histogram):
+    """The histogram's centroid over the peak ``disparity`` and its two neighbours."""
+    lo, hi = max(disparity - 1, 0), min(disparity + 1, len(histogram) - 1)
+    counts = histogram[lo:hi + 1].astype(float)
+    return float((np.arange(lo, hi + 1) * counts).sum() / counts.sum())
+
+
 def measure(name, seed):
-    """(disparities, truths) of one scenario and seed."""
+    """(disparities, truths, sub-pixel centroids) of one scenario and seed."""
     from trinocular.sim.scene import SceneSpec
 
     motion, frames = SCENARIOS[name]
-    disparities, truths = [], []
+    disparities, truths, centroids = [], [], []
     for _, scene in render_sequence(CONFIG, motion, frames, SceneSpec(seed=seed)):
         result = api.run(CONFIG, scene.left, scene.center, scene.right, backend="numpy")
         disparities.append(result.nearest_disparity if result.found else None)
+        centroids.append(centroid(result.nearest_disparity, result.maps["histogram"])
+                         if result.found else None)
         truths.append(scene.truth)
-    return disparities, truths
+    return disparities, truths, centroids
+
+
+class ConstantAcceleration(Tracker):
+    """The Kalman filter with a third state, the relative acceleration (white jerk
+    ``sigma_jerk``): an experiment against the braking lag, not part of the package."""
+
+    def __init__(self, scale, params, sigma_jerk=2.0, init_accel_sigma=3.0):
+        super().__init__(scale, params)
+        self.sigma_jerk, self.init_accel_sigma = sigma_jerk, init_accel_sigma
+
+    def _start(self, z):
+        self.x = np.array([z, 0.0, 0.0])
+        self.P = np.diag([self._r(z), self.params.init_speed_sigma_mps ** 2,
+                          self.init_accel_sigma ** 2])
+        self.age, self.hits = 0, 1
+
+    def _predict(self, dt):
+        f = np.array([[1.0, dt, dt * dt / 2], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
+        g = np.array([dt ** 3 / 6, dt ** 2 / 2, dt])
+        return f @ self.x, f @ self.P @ f.T + self.sigma_jerk ** 2 * np.outer(g, g)
+
+
+def speed_error(estimates, truths, settle):
+    """The largest closing-speed error from frame ``settle`` on."""
+    return max(abs((e.speed_mps if e.speed_mps is not None else 0) - t["true_speed_mps"])
+               for e, t in list(zip(estimates, truths))[settle:])
+
+
+def alternatives(data, settle):
+    """Worst speed errors of the filters tried against the braking lag, per scenario."""
+    scale = CONFIG.distance_scale_m
+    ways = {
+        "kalman (the package's)": lambda d, c: track(d, scale),
+        "kalman, 6 m/s² allowed": lambda d, c: track(d, scale,
+                                                    TrackerParams(sigma_accel_mps2=6.0)),
+        "constant acceleration": lambda d, c: [
+            t.update(x) for t in [ConstantAcceleration(scale, TrackerParams())] for x in d],
+        "kalman on the centroid": lambda d, c: track(c, scale,
+                                                    TrackerParams(sigma_disparity_px=0.3)),
+    }
+    print(f"alternatives against the braking lag: worst closing-speed error from frame "
+          f"{settle} on, m/s")
+    for way, run in ways.items():
+        worst = {}
+        for (name, _), (disparities, truths, centroids) in data.items():
+            if SCENARIOS[name][0].kind in ("approach", "braking"):
+                error = speed_error(run(disparities, centroids), truths, settle)
+                worst[name] = max(worst.get(name, 0.0), error)
+        print(f"  {way:24} " + ", ".join(f"{name} {v:.2f}" for name, v in worst.items()))
 
 
 def figures(name, disparities, truths, params, settle, fixed=False):
@@ -93,6 +156,8 @@ def main():
     parser.add_argument("--settle", type=int, default=15,
                         help="frames the filter is given to converge (default 15)")
     parser.add_argument("--sweep", action="store_true", help="also try other filter constants")
+    parser.add_argument("--alternatives", action="store_true",
+                        help="also measure the filters tried against the braking lag")
     args = parser.parse_args()
     jobs = list(itertools.product(SCENARIOS, range(args.seeds)))
     with ProcessPoolExecutor(2) as pool:
@@ -105,7 +170,7 @@ def main():
         print(f"sigma_disparity_px {params.sigma_disparity_px}, sigma_accel_mps2 "
               f"{params.sigma_accel_mps2}, max_age {params.max_age}, settle {args.settle}:")
         worst = {}
-        for (name, seed), (disparities, truths) in data.items():
+        for (name, seed), (disparities, truths, _) in data.items():
             for fixed in (False, True):
                 found = figures(name, disparities, truths, params, args.settle, fixed)
                 text = ", ".join(f"{k} {v:.3f}" if isinstance(v, float) else f"{k} {v}"
@@ -118,6 +183,8 @@ def main():
         print("  worst over the seeds (kalman | fixed):")
         for (name, key), by in worst.items():
             print(f"    {name:24} {key:24} {by[False]:8.3f} | {by[True]:8.3f}")
+    if args.alternatives:
+        alternatives(data, args.settle)
 
 
 if __name__ == "__main__":
