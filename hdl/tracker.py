@@ -20,7 +20,9 @@ frames since the last measurement; ``hits``, the track's measurements (saturatin
 
 One input a frame (``elapsed`` frames after the one before, 0 taken as 1: frames the core did
 not report count as misses, and clear ``candidate``). Then, with ``z`` the frame's
-``distance_cm`` and ``d`` its disparity, a *measurement* when ``found`` and not ``fault``:
+``distance_cm`` and ``d`` its disparity, a *measurement* when ``found``, not ``fault`` and
+``d ≠ 0`` (a peak at disparity 0, possible with ``min_disparity`` 0, is beyond range: no
+distance):
 
 1. ``age += elapsed − 1``; more than ``max_age`` drops the track.
 2. No measurement: a miss (``age += 1``; more than ``max_age`` drops the track).
@@ -145,11 +147,16 @@ def check_fixed_params(params):
 
 
 def alpha_beta(tracking_index):
-    """The steady-state ``(α, β)`` of the tracking index ``λ`` (Kalata's formulas)."""
+    """The steady-state ``(α, β)`` of the tracking index ``λ`` (Kalata's formulas).
+
+    Computed without cancellation: ``r = 4 / (4 + λ + √(λ² + 8λ))`` (the module docstring's
+    ``r`` multiplied out), ``√(λ² + 8λ) = √λ·√(λ + 8)`` (no overflow), ``α = 1 − r²`` and
+    ``β = 2(2 − α) − 4√(1 − α) = 2(1 − r)²``; so ``0 ≤ α ≤ 1`` and ``0 ≤ β ≤ 2`` for every
+    ``λ > 0``.
+    """
     lam = tracking_index
-    r = (4 + lam - math.sqrt(8 * lam + lam * lam)) / 4
-    alpha = 1 - r * r
-    return alpha, 2 * (2 - alpha) - 4 * math.sqrt(1 - alpha)
+    r = 4 / (4 + lam + math.sqrt(lam) * math.sqrt(lam + 8))
+    return 1 - r * r, 2 * (1 - r) ** 2
 
 
 def tracker_tables(config, params):
@@ -171,7 +178,8 @@ def tracker_tables(config, params):
         for k in range(deltas):
             delta = k + 1
             t = delta / params.fps
-            a, b = alpha_beta(params.sigma_accel_mps2 * t * t / sigma_z)
+            a, b = alpha_beta(params.sigma_accel_mps2 * t * t / sigma_z if sigma_z > 0
+                              else math.inf)
             alpha[d, k] = round(a * (1 << GAIN_BITS))
             beta[d, k] = round(b / delta * (1 << GAIN_BITS))
         g = params.gate_px + params.gate_fraction * d

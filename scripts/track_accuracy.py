@@ -45,10 +45,12 @@ SCENARIOS = {
 
 
 def centroid(disparity, histogram):
-    """The histogram's centroid over the peak ``disparity`` and its two neighbours."""
+    """The histogram's centroid over the peak ``disparity`` and its two neighbours, and the
+    neighbours' count over the peak bin's."""
     lo, hi = max(disparity - 1, 0), min(disparity + 1, len(histogram) - 1)
     counts = histogram[lo:hi + 1].astype(float)
-    return float((np.arange(lo, hi + 1) * counts).sum() / counts.sum())
+    share = (counts.sum() - histogram[disparity]) / max(histogram[disparity], 1)
+    return float((np.arange(lo, hi + 1) * counts).sum() / counts.sum()), float(share)
 
 
 def measure(name, seed):
@@ -61,7 +63,7 @@ def measure(name, seed):
         result = api.run(CONFIG, scene.left, scene.center, scene.right, backend="numpy")
         disparities.append(result.nearest_disparity if result.found else None)
         centroids.append(centroid(result.nearest_disparity, result.maps["histogram"])
-                         if result.found else None)
+                         if result.found else (None, None))
         truths.append(scene.truth)
     return disparities, truths, centroids
 
@@ -101,7 +103,7 @@ def alternatives(data, settle):
                                                     TrackerParams(sigma_accel_mps2=6.0)),
         "constant acceleration": lambda d, c: [
             t.update(x) for t in [ConstantAcceleration(scale, TrackerParams())] for x in d],
-        "kalman on the centroid": lambda d, c: track(c, scale,
+        "kalman on the centroid": lambda d, c: track([x for x, _ in c], scale,
                                                     TrackerParams(sigma_disparity_px=0.3)),
     }
     print(f"alternatives against the braking lag: worst closing-speed error from frame "
@@ -113,6 +115,12 @@ def alternatives(data, settle):
                 error = speed_error(run(disparities, centroids), truths, settle)
                 worst[name] = max(worst.get(name, 0.0), error)
         print(f"  {way:24} " + ", ".join(f"{name} {v:.2f}" for name, v in worst.items()))
+    shares = [share for (name, _), (_, _, centroids) in data.items()
+              if SCENARIOS[name][0].kind in ("approach", "braking")
+              for _, share in centroids if share is not None]
+    low, median, high = (100 * np.percentile(shares, q) for q in (10, 50, 90))
+    print(f"  approach and braking: the peak's two neighbouring bins hold a median {median:.0f} "
+          f"% of its count (10th to 90th percentile {low:.0f} to {high:.0f} %)")
 
 
 def figures(name, disparities, truths, params, settle, fixed=False):

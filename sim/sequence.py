@@ -50,7 +50,10 @@ video (H.264, MJPEG) works as well, but its compression noise becomes edges.
 
 import json
 import math
+import os
 import re
+import sys
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -273,16 +276,17 @@ def write_sequence(out_dir, config, motion, frames, spec=None, progress=None, vi
         if video:
             for camera in _CAMERAS:
                 path = out / f"{camera}{_VIDEO_SUFFIX}"
-                writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*_VIDEO_CODEC),
-                                         motion.fps, (config.width, config.height),
-                                         isColor=False)
+                with _native_stderr_silenced():
+                    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*_VIDEO_CODEC),
+                                             motion.fps, _even(config.width, config.height),
+                                             isColor=False)
                 if not writer.isOpened():
                     raise InputError(f"{path}: OpenCV cannot write {_VIDEO_CODEC} videos here")
                 writers.append(writer)
         for k, scene in render_sequence(config, motion, frames, spec):
             if video:
                 for writer, image in zip(writers, (scene.left, scene.center, scene.right)):
-                    writer.write(image)
+                    writer.write(_padded(image))
                 truths.append(scene.truth)
             else:
                 write_scene(scene, out / frame_name(k), maps=False)
@@ -344,7 +348,9 @@ class SequenceFolder(_Sequence):
         if not path.is_file():
             return None
         try:
-            return json.loads(path.read_text())
+            truth = json.loads(path.read_text())
+            _check_truth(truth, "truth.json")
+            return truth
         except (OSError, ValueError) as exc:
             raise InputError(f"{path}: not a readable truth.json ({exc})") from None
 
@@ -406,6 +412,14 @@ class SequenceVideos(_Sequence):
         truths = None if self.summary is None else self.summary.get("truths")
         return truths[k] if isinstance(truths, list) and k < len(truths) else None
 
+    def _size(self):
+        """``(width, height)`` of the frames ``write_sequence`` wrote (it pads odd sizes to
+        even ones, which the FFmpeg writer needs), or ``None`` without a ``sequence.json``."""
+        if self.summary is None:
+            return None
+        config = self.summary["config"]
+        return int(config["width"]), int(config["height"])
+
     def triplets(self, notes=None):
         """Yield ``(left, center, right)`` 8-bit gray frames, one from each video in turn.
 
@@ -422,6 +436,9 @@ class SequenceVideos(_Sequence):
         captures = [_open_video(v) for v in self.videos]
         sizes = [(int(c.get(cv2.CAP_PROP_FRAME_WIDTH)), int(c.get(cv2.CAP_PROP_FRAME_HEIGHT)))
                  for c in captures]
+        crop = self._size()
+        if crop is not None and sizes[0] in (crop, _even(*crop)):
+            sizes = [crop if size == _even(*crop) else size for size in sizes]
         for video, (width, height) in zip(self.videos, sizes):
             if width > MAX_SIZE or height > MAX_SIZE:
                 raise InputError(f"{video}: {width}x{height} video, larger than the largest "
@@ -433,7 +450,8 @@ class SequenceVideos(_Sequence):
         k = 0
         try:
             while True:
-                frames = [c.read() for c in captures]
+                with _native_stderr_silenced():
+                    frames = [c.read() for c in captures]
                 ended = [ok is False or image is None for ok, image in frames]
                 if all(ended):
                     break
@@ -442,8 +460,8 @@ class SequenceVideos(_Sequence):
                     raise InputError(f"{', '.join(short)}: ends after {k} frames, before "
                                      f"the other video{'s' if len(short) == 1 else ''}")
                 images = []
-                for video, (_, image) in zip(self.videos, frames):
-                    images.append(_gray(image, video, converted, notes))
+                for video, (_, image), (width, height) in zip(self.videos, frames, sizes):
+                    images.append(_gray(image[:height, :width], video, converted, notes))
                 yield tuple(images)
                 k += 1
         finally:
@@ -453,8 +471,36 @@ class SequenceVideos(_Sequence):
             raise InputError(f"{self.videos[1]}: no frames in the videos")
 
 
+@contextmanager
+def _native_stderr_silenced():
+    """Send what OpenCV and FFmpeg write to file descriptor 2 (warnings on a bad file, a
+    truncated one) to /dev/null meanwhile: the command's own one-line error says it."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, 2)
+        os.close(devnull)
+        yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+
+
+def _even(width, height):
+    return width + width % 2, height + height % 2
+
+
+def _padded(image):
+    """``image`` with its last row and column repeated to an even size."""
+    height, width = image.shape
+    return np.pad(image, ((0, height % 2), (0, width % 2)), mode="edge")
+
+
 def _open_video(path):
-    capture = cv2.VideoCapture(str(path), cv2.CAP_FFMPEG)
+    cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)
+    with _native_stderr_silenced():
+        capture = cv2.VideoCapture(str(path), cv2.CAP_FFMPEG)
     if not capture.isOpened():
         raise InputError(f"{path}: not a video OpenCV can read")
     return capture
@@ -496,11 +542,16 @@ def read_videos(left, center, right):
     Raises
     ------
     InputError
-        A missing file, a directory, or a file that is not a video OpenCV can read.
+        A missing file, a directory, a file that is not a video OpenCV can read, or videos of
+        different frame rates (as their headers say).
     """
     videos = tuple(_check_file(p) for p in (left, center, right))
-    for video in videos:
-        _open_video(video).release()
+    rates = [_video_property(video, cv2.CAP_PROP_FPS) for video in videos]
+    known = [rate for rate in rates if math.isfinite(rate) and rate > 0]
+    if len(known) == 3 and max(known) - min(known) > 1e-3 * max(known):
+        raise InputError("the three videos differ in frame rate (" + ", ".join(
+            f"{video.name} {rate:g} frames/s" for video, rate in zip(videos, rates)) +
+            "): cameras out of step")
     return SequenceVideos(path=videos[1], summary=None, videos=videos)
 
 
@@ -512,9 +563,27 @@ def _read_summary(path):
         summary = json.loads(file.read_text())
         float(summary["fps"])
         StereoConfig.from_dict(summary["config"])
+        truths = summary.get("truths", [])
+        if not isinstance(truths, list):
+            raise ValueError("truths is not a list")
+        for k, truth in enumerate(truths):
+            _check_truth(truth, f"truths[{k}]")
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise InputError(f"{file}: not a readable sequence.json ({exc})") from None
     return summary
+
+
+def _check_truth(truth, what):
+    """A frame's truth must be an object whose distances and speeds are numbers or null."""
+    if truth is None:
+        return
+    if not isinstance(truth, dict):
+        raise ValueError(f"{what} is not an object")
+    for key in ("true_distance_m", "true_speed_mps", "lead_distance_m"):
+        value = truth.get(key)
+        if value is not None and (isinstance(value, bool) or
+                                  not isinstance(value, int | float)):
+            raise ValueError(f"{what}: {key} is not a number")
 
 
 def read_sequence(path):

@@ -298,10 +298,11 @@ class FixedTracker:
     def estimate(self, disparity, distance_cm=None, fault=False, elapsed=1):
         """:meth:`update` for a frame's disparity (``None``: nothing found), as an
         :class:`Estimate` in metres (``distance_cm`` defaults to the distance table's)."""
-        found = disparity is not None
+        found = disparity is not None and disparity > 0       # d = 0: beyond range
         if found and distance_cm is None:
             distance_cm = int(self.distance_cm[disparity])
-        outputs, note = self.update(found, fault, disparity or 0, distance_cm or 0, elapsed)
+        outputs, note = self.update(found, fault, disparity if found else 0,
+                                    distance_cm if found else 0, elapsed)
         measured = self.scale / disparity if found and not fault else None
         if not outputs["track"]:
             return Estimate(found and not fault, disparity if found and not fault else None,
@@ -328,7 +329,8 @@ def follow(results, params=TrackerParams(), truth=None, fixed=False):
     """Track the frames of a sequence as the core reported them: one :class:`TrackRow` per
     :class:`~trinocular.sim.result.StereoResult` (any backend's), in order.
 
-    A frame counts as a measurement only when the core found a vehicle and reported no fault;
+    A frame counts as a measurement only when the core found a vehicle, at a disparity above 0,
+    and reported no fault;
     otherwise the tracker holds its estimate (:meth:`Tracker.update` with ``None``) and the row
     says ``fault`` if there was one. A result may be ``None``: a frame the core did not report
     at all (it was busy when the frame started, as with the frame after a fault; the core's
@@ -344,7 +346,9 @@ def follow(results, params=TrackerParams(), truth=None, fixed=False):
             tracker = (FixedTracker(result.config, params) if fixed else
                        Tracker(result.config.distance_scale_m, params))
         fault = result is not None and bool(result.fault)
-        found = result is not None and result.found and not fault
+        # A peak at disparity 0 (min_disparity 0) is beyond range: no distance to track.
+        found = (result is not None and result.found and not fault and
+                 result.nearest_disparity > 0)
         if tracker is None:         # nothing reported yet: no track, as update(None) says
             estimate = Estimate(False, None, None, None, None, None, None)
         elif fixed:

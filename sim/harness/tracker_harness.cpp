@@ -38,7 +38,10 @@ int main(int argc, char **argv) {
     top.rst = 0;
     size_t next = 0;
     unsigned wait = count ? idle[0] : 0;
-    const uint64_t max_cycles = 64 * (uint64_t)count + 1000;
+    // Each input's idle cycles, its handshake and output (61 cycles with 18-bit gains), and
+    // a margin.
+    uint64_t max_cycles = 1000;
+    for (size_t k = 0; k < count; ++k) max_cycles += idle[k] + 100;
     for (uint64_t cycle = 0; cycle < max_cycles && outputs.size() < count; ++cycle) {
         const bool valid = next < count && wait == 0;
         top.PORT(i, valid) = valid;
