@@ -76,8 +76,14 @@ class LineBuffer(wiring.Component):
     def elaborate(self, platform):
         m = Module()
         word = data.ArrayLayout(self._shape, self._lines)
-        m.submodules.memory = mem = memory.Memory(shape=word, depth=self._length, init=[])
-        rd = mem.read_port()
+        # The word read is never the one written in the same cycle (below), so Yosys need not
+        # emulate read-before-write across the block RAM's two ports (a registered copy of the
+        # write and a multiplexer after the block RAM): `no_rw_check`, which it applies where
+        # it merges a flip-flop into an asynchronous read port, hence the explicit register.
+        m.submodules.memory = mem = memory.Memory(shape=word, depth=self._length, init=[],
+                                                  attrs={"no_rw_check": 1})
+        read = mem.read_port(domain="comb")
+        rd_data = Signal(word, reset_less=True)   # the block RAM's output register
         wr = mem.write_port()
 
         column = Signal(range(self._length))
@@ -86,17 +92,18 @@ class LineBuffer(wiring.Component):
         with m.If(self.en):
             m.d.sync += column.eq(following)
 
-        # rd.data always holds the word of `column`: it was read when the previous column was
+        # rd_data always holds the word of `column`: it was read when the previous column was
         # written, and `following` is never the column written in the same cycle (length >= 2).
+        with m.If(self.en):
+            m.d.sync += rd_data.eq(read.data)
         m.d.comb += [
-            rd.addr.eq(following),
-            rd.en.eq(self.en),
-            self.o.eq(rd.data),
+            read.addr.eq(following),
+            self.o.eq(rd_data),
             wr.addr.eq(column),
             wr.en.eq(self.en),
         ]
         m.d.comb += wr.data[0].eq(self.i)
         for k in range(1, self._lines):
-            m.d.comb += wr.data[k].eq(rd.data[k - 1])
+            m.d.comb += wr.data[k].eq(rd_data[k - 1])
         return m
 

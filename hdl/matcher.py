@@ -13,6 +13,15 @@ __all__ = ["Matcher", "match_layout", "column_disparities", "matching_cycles_per
 #: Frame numbers wrap at this many bits.
 FRAME_BITS = 8
 
+#: The matcher's memories never read a word in the cycle it is written (a group is read only
+#: once all its writes are in, a bank only once full, and written only once read out): Yosys
+#: may then take a read that collides with a write as undefined (``no_rw_check``) and need not
+#: emulate read-before-write across a block RAM's two ports, with a registered copy of the
+#: write, an address comparator and a multiplexer between the block RAM and its first
+#: flip-flop. The attribute applies where Yosys merges a flip-flop into an asynchronous read
+#: port (``memory_dff``), hence those ports' explicit data registers.
+NO_COLLISIONS = {"no_rw_check": 1}
+
 #: One flag per camera.
 CAMERA_FLAGS = data.StructLayout({"left": 1, "center": 1, "right": 1})
 
@@ -88,12 +97,15 @@ def _first_hit(hits, disparities):
 
 
 class _WordRead:
-    """A read of all lanes of a store's word: ``addr``, ``en`` in; ``data`` out (next cycle)."""
+    """A read of all lanes of a store's word: ``addr``, ``en`` in; ``data`` out (next cycle).
+
+    ``data`` is the block RAM's output register: held while ``en`` is low, not reset.
+    """
 
     def __init__(self, depth, word):
         self.addr = Signal(range(depth))
         self.en = Signal(init=1)
-        self.data = Signal(word)
+        self.data = Signal(word, reset_less=True)
 
 
 class _WordWrite:
@@ -145,7 +157,8 @@ class _Store(Elaboratable):
         self.groups = Signal(range(groups + 1))  # out: complete groups of the captured frame
         # One memory per lane (row of the group), all addressed alike: each is a whole block
         # RAM of 2-bit words at 256 × 256 (8192 × 2), so none needs an output multiplexer.
-        self.memories = [memory.Memory(shape=EDGE_LAYOUT, depth=self.depth, init=[])
+        self.memories = [memory.Memory(shape=EDGE_LAYOUT, depth=self.depth, init=[],
+                                       attrs=NO_COLLISIONS)
                          for _ in range(config.lanes)]
         self.reads = [_WordRead(self.depth, self.word) for _ in range(read_ports)]
 
@@ -156,9 +169,10 @@ class _Store(Elaboratable):
         for lane, lane_memory in enumerate(self.memories):
             m.submodules[f"lane_{lane}"] = lane_memory
             for read in self.reads:
-                port = lane_memory.read_port()
-                m.d.comb += [port.addr.eq(read.addr), port.en.eq(read.en),
-                             read.data[lane].eq(port.data)]
+                port = lane_memory.read_port(domain="comb")
+                m.d.comb += port.addr.eq(read.addr)
+                with m.If(read.en):
+                    m.d.sync += read.data[lane].eq(port.data)
         # The write of one pixel: one lane's memory (`en` has a bit per lane).
         write = _WordWrite(self.depth, self.word)
         for lane, lane_memory in enumerate(self.memories):
@@ -626,10 +640,12 @@ class Matcher(wiring.Component):
 
         # --- result banks: two groups of D / V / M ----------------------------------------
         pixel = data.StructLayout({"disparity": d_shape, "match": 1, "multi": 1})
-        banks = memory.Memory(shape=data.ArrayLayout(pixel, lanes), depth=2 * width, init=[])
+        banks = memory.Memory(shape=data.ArrayLayout(pixel, lanes), depth=2 * width, init=[],
+                              attrs=NO_COLLISIONS)
         m.submodules.banks = banks
         bank_write = banks.write_port()
-        bank_read = banks.read_port()
+        bank_read = banks.read_port(domain="comb")
+        bank_data = Signal.like(bank_read.data, reset_less=True)   # the block RAM's register
         full = Signal(2)               # bank b holds a matched group not yet sent
 
         # --- stage A: addresses --------------------------------------------------------------
@@ -786,14 +802,17 @@ class Matcher(wiring.Component):
             advance.eq(~self.o.valid | self.o.ready),
             has_next.eq(~idle & (out_group < groups) & full.bit_select(out_bank, 1)),
             bank_read.addr.eq(out_bank * width + out_x),
-            bank_read.en.eq(advance),
         ]
+        # (Read only when a pixel is read out: a bank being filled is never read.)
+        read_now = advance & has_next
         shown = Signal(pixel)
         m.d.comb += shown.eq(word.as_value().word_select(word_lane, pixel.size))
+        with m.If(read_now):
+            m.d.sync += bank_data.eq(bank_read.data)
         with m.If(advance):
             m.d.sync += [
                 read_valid.eq(has_next),
-                word.eq(bank_read.data),
+                word.eq(bank_data),
                 word_valid.eq(read_valid),
                 word_lane.eq(read_lane),
                 word_first.eq(read_first),
