@@ -103,14 +103,16 @@ class Gradient(wiring.Component):
 
         m.submodules.rom = rom = memory.Memory(
             shape=signed(GRADIENT_BITS), depth=PROM_DEPTH, init=self._table)
-        read = rom.read_port()
+        read = rom.read_port(domain="comb")
 
         m.submodules.tracker = tracker = RasterTracker(width, height, self.latency)
         m.d.comb += [tracker.step.eq(step), tracker.first.eq(self.i.payload.first)]
         # Three registers (a block RAM's clock-to-output time is most of a 100 MHz cycle, so
         # no block RAM output feeds logic that feeds another): the PROM address, the PROM's
         # read register, the output register. `address`, `read` and `self.o` each carry the
-        # pixel's border, first and inside flags along.
+        # pixel's border, first and inside flags along. A border pixel's gradient is zeroed
+        # by the read register's synchronous reset, which the block RAM has, so that its
+        # output goes to the output register through no logic (the PROM may be far away).
         flags = data.StructLayout({"valid": 1, "border": 1, "first": 1, "inside": 1})
         address = Signal(ADDRESS_BITS)
         at_address = Signal(flags)
@@ -124,14 +126,15 @@ class Gradient(wiring.Component):
                 at_address.first.eq(tracker.at_first),
                 at_address.inside.eq(tracker.inside),
             ]
-        m.d.comb += [read.addr.eq(address), read.en.eq(at_address.valid)]
+        prom = Signal(signed(GRADIENT_BITS), reset_less=True)   # the PROM's read register
+        m.d.comb += read.addr.eq(address)
         m.d.sync += at_read.valid.eq(at_address.valid)
         with m.If(at_address.valid):
-            m.d.sync += at_read.eq(at_address)
+            m.d.sync += [at_read.eq(at_address), prom.eq(Mux(at_address.border, 0, read.data))]
         m.d.sync += self.o.valid.eq(at_read.valid)
         with m.If(at_read.valid):
             m.d.sync += [
-                self.o.payload.data.eq(Mux(at_read.border, 0, read.data)),
+                self.o.payload.data.eq(prom),
                 self.o.payload.first.eq(at_read.first),
                 self.o.payload.inside.eq(at_read.inside),
             ]
