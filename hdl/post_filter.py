@@ -201,6 +201,8 @@ class PostFilter(wiring.Component):
         probe = Signal(range(-w - 2, dmax + 1))  # locate: the bin being read,
         looked_at = Signal(range(-w - 1, dmax + 1))  # the bin read in the cycle before
         looking = Signal()                       # (`looked_at` is one)
+        at_high = Signal()                       # looked_at == high, and
+        at_low = Signal()                        # looked_at <= low, from `probe` (timing)
         high = Signal(range(dmax + 1))           # from this one
         low = Signal(range(dmax + 1))            # down to this one
         readout = Signal(range(dmax + 2))
@@ -271,12 +273,13 @@ class PostFilter(wiring.Component):
                 # `probe` is read (scan_key, synchronous); the bin read in the cycle before,
                 # `looked_at`, is compared.
                 m.d.comb += [self.busy.eq(1), scan_key.addr.eq(probe)]
-                m.d.sync += [probe.eq(probe - 1), looked_at.eq(probe), looking.eq(1)]
+                m.d.sync += [probe.eq(probe - 1), looked_at.eq(probe), looking.eq(1),
+                             at_high.eq(probe == high), at_low.eq(probe <= low)]
                 with m.If(looking):
                     # Strictly greater replaces: on ties the first seen, the nearest, stays.
-                    with m.If((looked_at == high) | (scan_key.data > best_count)):
+                    with m.If(at_high | (scan_key.data > best_count)):
                         m.d.sync += [best.eq(looked_at), best_count.eq(scan_key.data)]
-                    with m.If(looked_at <= low):
+                    with m.If(at_low):
                         m.next = "RESULT"
 
             with m.State("RESULT"):
