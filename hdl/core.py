@@ -162,7 +162,7 @@ class StereoCore(wiring.Component):
         :func:`~trinocular.hdl.matcher.group_schedule` of groups arriving every
         ``R = lanes · W`` cycles. Its pace per group is ``max(S, R)``
         (matching, or sending a group out at one pixel a cycle), never faster than the
-        cameras, so when ``S`` and ``R`` differ by four or more this is those cycles and
+        cameras, so when ``S`` and ``R`` differ by six or more this is those cycles and
         :attr:`Matcher.cycles_per_frame`: the later groups' arrival adds nothing.
         ``done`` follows within :attr:`PostFilter.max_cycles_to_done`.
         """

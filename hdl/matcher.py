@@ -57,11 +57,12 @@ def group_schedule(config, arrivals):
     The matcher's rules, cycle for cycle: group ``g``'s matching (``S`` cycles) starts once it
     has arrived, group ``g − 1``'s matching is through, and the result bank it shares with
     group ``g − 2`` has been read out (the cycle after that group's last read); a bank is full
-    four cycles after the last matching cycle of its group (stages A, B, B2, C); its ``R`` pixels
-    are read one a cycle once it is full and the group before has been read; the last read
-    leaves ``o`` three cycles later (the word and output registers). When ``S`` and ``R``
-    differ by four or more this is ``S + (G − 1) · max(S, R) + R + 7`` for groups all there
-    (:func:`cycles_per_frame`); closer, the banks hold the matching back (found by fuzzing).
+    six cycles after the last matching cycle of its group (stages A, B, B2, B3, C, D); its ``R``
+    pixels are read one a cycle once it is full and the group before has been read; the last
+    read leaves ``o`` three cycles later (the bank's read, word and output registers). When
+    ``S`` and ``R`` differ by six or more this is ``S + (G − 1) · max(S, R) + R + 9`` for groups
+    all there (:func:`cycles_per_frame`); closer, the banks hold the matching back (found by
+    fuzzing).
     """
     s = matching_cycles_per_group(config)
     r = config.lanes * config.width
@@ -73,7 +74,7 @@ def group_schedule(config, arrivals):
         if g >= 2:
             start = max(start, read_end[g - 2] + 1)
         match_start.append(start)
-        read = start + s + 4                        # the bank is full
+        read = start + s + 6                        # the bank is full
         if g >= 1:
             read = max(read, read_end[g - 1] + 1)
         read_end.append(read + r - 1)
@@ -425,9 +426,10 @@ class Matcher(wiring.Component):
         With the features stored and ``o`` always ready: each group is matched in ``S`` cycles
         and leaves in ``R = lanes · W``; a group's matching waits for the bank of the group two
         before it to be emptied (:func:`group_schedule`), so the frame takes
-        ``S + (G − 1) · max(S, R) + R + 7`` when ``|S − R| >= 4`` (one cycle each for the read
-        addresses, the frame stores' read and the two registers after it, the bank read, the
-        word register and the output register), a few cycles more per group when closer.
+        ``S + (G − 1) · max(S, R) + R + 9`` when ``|S − R| >= 6`` (one cycle each for the read
+        addresses, the frame stores' read and the three registers after it, the column's write
+        into its bank, the bank read, the word register and the output register), a few cycles
+        more per group when closer.
         """
         return cycles_per_frame(self._config)
 
@@ -581,14 +583,17 @@ class Matcher(wiring.Component):
             m.d.comb += store.abort.eq(abort)
         start = Signal()               # matching of the next frame starts
         # Not a frame being dropped (one blocked in the cycle the older one's matching ended),
-        # nor while blocks of the frame before are still in stages A-C: its last group's bank
+        # nor while blocks of the frame before are still in stages A-D: its last group's bank
         # is marked full only when its last block is written, and the next frame's first
         # group goes to the same bank when H / lanes is odd (found by a review, at P = 2).
         a_valid = Signal()
         b_valid = Signal()
         b2_valid = Signal()
+        b3_valid = Signal()
         c_valid = Signal()
-        m.d.comb += start.eq(~running & ~a_valid & ~b_valid & ~b2_valid & ~c_valid &
+        d_valid = Signal()
+        m.d.comb += start.eq(~running & ~a_valid & ~b_valid & ~b2_valid & ~b3_valid & ~c_valid &
+                             ~d_valid &
                              ((to_match != 0) | took) & ~dropped)
         finished = Signal()            # the last pixel of a frame has left `o`
         gone = Signal()                # ... after all three had taken it
@@ -726,25 +731,30 @@ class Matcher(wiring.Component):
         with m.If(go & (top < p) & (x == width - 1) & (group == groups - 1)):
             m.d.sync += running.eq(0)
 
-        # Stages B2 and C: stage B's view and the reads registered twice more: a block RAM's
-        # clock-to-output time leaves no room for the gates in the same cycle, nor for a
-        # route across the chip (the P copies of the side stores spread over it), so each
-        # read lands in flip-flops that can sit beside its block RAM, then in those of the
-        # gates.
+        # Stages B2, B3 and C: stage B's view and the reads registered three times more: a
+        # block RAM's clock-to-output time leaves no room for the gates in the same cycle, nor
+        # for a route across the chip (the P copies of the side stores spread over it), so
+        # each read lands in flip-flops that can sit beside its block RAM, then goes halfway,
+        # then to those of the gates.
         b2_block = Signal(block_layout)
+        b3_block = Signal(block_layout)
         c_block = Signal(block_layout)
-        m.d.sync += [b2_valid.eq(b_valid), c_valid.eq(b2_valid)]
+        m.d.sync += [b2_valid.eq(b_valid), b3_valid.eq(b2_valid), c_valid.eq(b3_valid)]
         with m.If(b_valid):
             m.d.sync += b2_block.eq(b_block)
         with m.If(b2_valid):
-            m.d.sync += c_block.eq(b2_block)
+            m.d.sync += b3_block.eq(b2_block)
+        with m.If(b3_valid):
+            m.d.sync += c_block.eq(b3_block)
         # The reads are taken in every cycle (plain flip-flops: no enable logic between the
         # block RAM and them); stage C looks at them only when c_valid.
         reads = [*reads_r, *reads_l, read_c]
         landed = [Signal.like(r.data, name=f"landed_{k}") for k, r in enumerate(reads)]
+        midway = [Signal.like(r.data, name=f"midway_{k}") for k, r in enumerate(reads)]
         taken_reads = [Signal.like(r.data, name=f"read_{k}") for k, r in enumerate(reads)]
         m.d.sync += [*[near.eq(r.data) for near, r in zip(landed, reads)],
-                     *[far.eq(near) for far, near in zip(taken_reads, landed)]]
+                     *[mid.eq(near) for mid, near in zip(midway, landed)],
+                     *[far.eq(mid) for far, mid in zip(taken_reads, midway)]]
         right_data, left_data = taken_reads[:p], taken_reads[p:2 * p]
         centre_data = taken_reads[-1]
 
@@ -770,14 +780,23 @@ class Matcher(wiring.Component):
             ]
             with m.If(c_valid):
                 m.d.sync += state[lane].eq(result[lane])
-        m.d.comb += [
-            bank_write.addr.eq(c_block.bank * width + c_block.x),
-            bank_write.en.eq(c_valid & c_block.last),
-            bank_write.data.eq(Cat(*[r.as_value() for r in result])),
-        ]
+
+        # --- stage D: a column's D / V / M into its bank, from the column registers (the
+        # bank's block RAMs may sit far from the gates) -------------------------------------
+        d_write = Signal()
+        d_addr = Signal.like(bank_write.addr)
         set_full = Signal(2)
-        with m.If(c_valid & c_block.last & c_block.last_column):
-            m.d.comb += set_full.eq(1 << c_block.bank)
+        m.d.sync += [
+            d_valid.eq(c_valid),
+            d_write.eq(c_valid & c_block.last),
+            d_addr.eq(c_block.bank * width + c_block.x),
+            set_full.eq(Mux(c_valid & c_block.last & c_block.last_column, 1 << c_block.bank, 0)),
+        ]
+        m.d.comb += [
+            bank_write.addr.eq(d_addr),
+            bank_write.en.eq(d_write),
+            bank_write.data.eq(Cat(*[s.as_value() for s in state])),
+        ]
 
         # --- output: the banks in raster order ----------------------------------------------
         # Three stages that advance together: the bank read (`read_valid`, with the lane and

@@ -116,9 +116,9 @@ def test_the_schedule_is_the_closed_formula_when_s_and_r_are_apart(config):
     # which holds when the banks do not hold the matching back.
     s = matching_cycles_per_group(config)
     r = config.lanes * config.width
-    assert abs(s - r) >= 4
+    assert abs(s - r) >= 6
     groups = config.height // config.lanes
-    assert Matcher(config).cycles_per_frame == s + (groups - 1) * max(s, r) + r + 7
+    assert Matcher(config).cycles_per_frame == s + (groups - 1) * max(s, r) + r + 9
 
 
 def test_the_papers_cycle_count():
