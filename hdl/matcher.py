@@ -516,8 +516,15 @@ class Matcher(wiring.Component):
         m.d.sync += [gathering.eq((opens | gathering) & ~joined.all() & ~expired),
                      members.eq(joined)]
 
-        running = Signal()             # matching the frame taken
-        group = Signal(range(groups + 1))
+        # The group being matched; `groups` once the frame's last block has gone (and after
+        # reset), so that `go` needs no test of `running`.
+        group = Signal(range(groups + 1), init=groups)
+        # Matching the frame taken: from `start` to the cycle its last block goes (`go` at the
+        # frame's end, registered as `ended`), so that no flip-flop's reset hangs on `go`.
+        running = Signal()
+        was_running = Signal()
+        ended = Signal()
+        m.d.comb += running.eq(was_running & ~ended)
         # With overlap_frames, `behind[camera]`: that camera's store has begun a frame newer
         # than the one being matched, so (frames being whole) it holds all of the older
         # one's groups whatever its count says; `fresh[camera]`: and is still taking it.
@@ -667,7 +674,9 @@ class Matcher(wiring.Component):
 
         bank = group[0]
         go = Signal()
-        m.d.comb += go.eq(running & (group < available) & ~full.bit_select(bank, 1))
+        # (`available` is at most `groups`, and `group` is `groups` once a frame's last block
+        # has gone: a group below `available` is one of a frame running.)
+        m.d.comb += go.eq((group < available) & ~full.bit_select(bank, 1))
         m.d.comb += self.busy.eq(go)
 
         reads_r = stores["right"].reads
@@ -726,10 +735,10 @@ class Matcher(wiring.Component):
             with m.Else():
                 m.d.sync += top.eq(top - p)
         with m.If(start):
-            m.d.sync += [running.eq(1), group.eq(0), base.eq(0), x.eq(0), top.eq(0),
-                         column_top.eq(0)]
-        with m.If(go & (top < p) & (x == width - 1) & (group == groups - 1)):
-            m.d.sync += running.eq(0)
+            m.d.sync += [group.eq(0), base.eq(0), x.eq(0), top.eq(0), column_top.eq(0)]
+        at_end = Signal()              # this cycle's block is the frame's last
+        m.d.comb += at_end.eq((top < p) & (x == width - 1) & (group == groups - 1))
+        m.d.sync += [ended.eq(go & at_end), was_running.eq(start | running)]
 
         # Stages B2, B3 and C: stage B's view and the reads registered three times more: a
         # block RAM's clock-to-output time leaves no room for the gates in the same cycle, nor
