@@ -533,9 +533,13 @@ class Matcher(wiring.Component):
         newer = Cat(*behind.values()).any()
 
         # Groups of the frame being matched delivered by all three cameras, registered (a
-        # cycle late is only cautious).
+        # cycle late is only cautious). `behind` counts only while that frame is matched: in
+        # the cycle matching starts the frame matched becomes the one the stores are taking,
+        # and the next cycle's `go` must see its own count (else its group 0 would be
+        # read in that cycle, whether or not it has arrived).
         available = Signal(range(groups + 1))
-        gl, gc, gr = (Mux(behind[n], groups, stores[n].groups) if overlap else stores[n].groups
+        gl, gc, gr = (Mux(behind[n] & running, groups, stores[n].groups) if overlap
+                      else stores[n].groups
                       for n in ("left", "center", "right"))
         m.d.sync += available.eq(Mux(gl < gc, Mux(gl < gr, gl, gr), Mux(gc < gr, gc, gr)))
         if overlap:
