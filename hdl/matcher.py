@@ -13,6 +13,15 @@ __all__ = ["Matcher", "match_layout", "column_disparities", "matching_cycles_per
 #: Frame numbers wrap at this many bits.
 FRAME_BITS = 8
 
+#: The matcher's memories never read a word in the cycle it is written (a group is read only
+#: once all its writes are in, a bank only once full, and written only once read out): Yosys
+#: may then take a read that collides with a write as undefined (``no_rw_check``) and need not
+#: emulate read-before-write across a block RAM's two ports, with a registered copy of the
+#: write, an address comparator and a multiplexer between the block RAM and its first
+#: flip-flop. The attribute applies where Yosys merges a flip-flop into an asynchronous read
+#: port (``memory_dff``), hence those ports' explicit data registers.
+NO_COLLISIONS = {"no_rw_check": 1}
+
 #: One flag per camera.
 CAMERA_FLAGS = data.StructLayout({"left": 1, "center": 1, "right": 1})
 
@@ -48,11 +57,12 @@ def group_schedule(config, arrivals):
     The matcher's rules, cycle for cycle: group ``g``'s matching (``S`` cycles) starts once it
     has arrived, group ``g − 1``'s matching is through, and the result bank it shares with
     group ``g − 2`` has been read out (the cycle after that group's last read); a bank is full
-    four cycles after the last matching cycle of its group (stages A, B, B2, C); its ``R`` pixels
-    are read one a cycle once it is full and the group before has been read; the last read
-    leaves ``o`` three cycles later (the word and output registers). When ``S`` and ``R``
-    differ by four or more this is ``S + (G − 1) · max(S, R) + R + 7`` for groups all there
-    (:func:`cycles_per_frame`); closer, the banks hold the matching back (found by fuzzing).
+    six cycles after the last matching cycle of its group (stages A, B, B2, B3, C, D); its ``R``
+    pixels are read one a cycle once it is full and the group before has been read; the last
+    read leaves ``o`` three cycles later (the bank's read, word and output registers). When
+    ``S`` and ``R`` differ by six or more this is ``S + (G − 1) · max(S, R) + R + 9`` for groups
+    all there (:func:`cycles_per_frame`); closer, the banks hold the matching back (found by
+    fuzzing).
     """
     s = matching_cycles_per_group(config)
     r = config.lanes * config.width
@@ -64,7 +74,7 @@ def group_schedule(config, arrivals):
         if g >= 2:
             start = max(start, read_end[g - 2] + 1)
         match_start.append(start)
-        read = start + s + 4                        # the bank is full
+        read = start + s + 6                        # the bank is full
         if g >= 1:
             read = max(read, read_end[g - 1] + 1)
         read_end.append(read + r - 1)
@@ -88,12 +98,15 @@ def _first_hit(hits, disparities):
 
 
 class _WordRead:
-    """A read of all lanes of a store's word: ``addr``, ``en`` in; ``data`` out (next cycle)."""
+    """A read of all lanes of a store's word: ``addr``, ``en`` in; ``data`` out (next cycle).
+
+    ``data`` is the block RAM's output register: held while ``en`` is low, not reset.
+    """
 
     def __init__(self, depth, word):
         self.addr = Signal(range(depth))
         self.en = Signal(init=1)
-        self.data = Signal(word)
+        self.data = Signal(word, reset_less=True)
 
 
 class _WordWrite:
@@ -145,7 +158,8 @@ class _Store(Elaboratable):
         self.groups = Signal(range(groups + 1))  # out: complete groups of the captured frame
         # One memory per lane (row of the group), all addressed alike: each is a whole block
         # RAM of 2-bit words at 256 × 256 (8192 × 2), so none needs an output multiplexer.
-        self.memories = [memory.Memory(shape=EDGE_LAYOUT, depth=self.depth, init=[])
+        self.memories = [memory.Memory(shape=EDGE_LAYOUT, depth=self.depth, init=[],
+                                       attrs=NO_COLLISIONS)
                          for _ in range(config.lanes)]
         self.reads = [_WordRead(self.depth, self.word) for _ in range(read_ports)]
 
@@ -156,9 +170,10 @@ class _Store(Elaboratable):
         for lane, lane_memory in enumerate(self.memories):
             m.submodules[f"lane_{lane}"] = lane_memory
             for read in self.reads:
-                port = lane_memory.read_port()
-                m.d.comb += [port.addr.eq(read.addr), port.en.eq(read.en),
-                             read.data[lane].eq(port.data)]
+                port = lane_memory.read_port(domain="comb")
+                m.d.comb += port.addr.eq(read.addr)
+                with m.If(read.en):
+                    m.d.sync += read.data[lane].eq(port.data)
         # The write of one pixel: one lane's memory (`en` has a bit per lane).
         write = _WordWrite(self.depth, self.word)
         for lane, lane_memory in enumerate(self.memories):
@@ -411,9 +426,10 @@ class Matcher(wiring.Component):
         With the features stored and ``o`` always ready: each group is matched in ``S`` cycles
         and leaves in ``R = lanes · W``; a group's matching waits for the bank of the group two
         before it to be emptied (:func:`group_schedule`), so the frame takes
-        ``S + (G − 1) · max(S, R) + R + 7`` when ``|S − R| >= 4`` (one cycle each for the read
-        addresses, the frame stores' read and the two registers after it, the bank read, the
-        word register and the output register), a few cycles more per group when closer.
+        ``S + (G − 1) · max(S, R) + R + 9`` when ``|S − R| >= 6`` (one cycle each for the read
+        addresses, the frame stores' read and the three registers after it, the column's write
+        into its bank, the bank read, the word register and the output register), a few cycles
+        more per group when closer.
         """
         return cycles_per_frame(self._config)
 
@@ -500,8 +516,15 @@ class Matcher(wiring.Component):
         m.d.sync += [gathering.eq((opens | gathering) & ~joined.all() & ~expired),
                      members.eq(joined)]
 
-        running = Signal()             # matching the frame taken
-        group = Signal(range(groups + 1))
+        # The group being matched; `groups` once the frame's last block has gone (and after
+        # reset), so that `go` needs no test of `running`.
+        group = Signal(range(groups + 1), init=groups)
+        # Matching the frame taken: from `start` to the cycle its last block goes (`go` at the
+        # frame's end, registered as `ended`), so that no flip-flop's reset hangs on `go`.
+        running = Signal()
+        was_running = Signal()
+        ended = Signal()
+        m.d.comb += running.eq(was_running & ~ended)
         # With overlap_frames, `behind[camera]`: that camera's store has begun a frame newer
         # than the one being matched, so (frames being whole) it holds all of the older
         # one's groups whatever its count says; `fresh[camera]`: and is still taking it.
@@ -510,9 +533,13 @@ class Matcher(wiring.Component):
         newer = Cat(*behind.values()).any()
 
         # Groups of the frame being matched delivered by all three cameras, registered (a
-        # cycle late is only cautious).
+        # cycle late is only cautious). `behind` counts only while that frame is matched: in
+        # the cycle matching starts the frame matched becomes the one the stores are taking,
+        # and the next cycle's `go` must see its own count (else its group 0 would be
+        # read in that cycle, whether or not it has arrived).
         available = Signal(range(groups + 1))
-        gl, gc, gr = (Mux(behind[n], groups, stores[n].groups) if overlap else stores[n].groups
+        gl, gc, gr = (Mux(behind[n] & running, groups, stores[n].groups) if overlap
+                      else stores[n].groups
                       for n in ("left", "center", "right"))
         m.d.sync += available.eq(Mux(gl < gc, Mux(gl < gr, gl, gr), Mux(gc < gr, gc, gr)))
         if overlap:
@@ -567,14 +594,17 @@ class Matcher(wiring.Component):
             m.d.comb += store.abort.eq(abort)
         start = Signal()               # matching of the next frame starts
         # Not a frame being dropped (one blocked in the cycle the older one's matching ended),
-        # nor while blocks of the frame before are still in stages A-C: its last group's bank
+        # nor while blocks of the frame before are still in stages A-D: its last group's bank
         # is marked full only when its last block is written, and the next frame's first
         # group goes to the same bank when H / lanes is odd (found by a review, at P = 2).
         a_valid = Signal()
         b_valid = Signal()
         b2_valid = Signal()
+        b3_valid = Signal()
         c_valid = Signal()
-        m.d.comb += start.eq(~running & ~a_valid & ~b_valid & ~b2_valid & ~c_valid &
+        d_valid = Signal()
+        m.d.comb += start.eq(~running & ~a_valid & ~b_valid & ~b2_valid & ~b3_valid & ~c_valid &
+                             ~d_valid &
                              ((to_match != 0) | took) & ~dropped)
         finished = Signal()            # the last pixel of a frame has left `o`
         gone = Signal()                # ... after all three had taken it
@@ -626,10 +656,12 @@ class Matcher(wiring.Component):
 
         # --- result banks: two groups of D / V / M ----------------------------------------
         pixel = data.StructLayout({"disparity": d_shape, "match": 1, "multi": 1})
-        banks = memory.Memory(shape=data.ArrayLayout(pixel, lanes), depth=2 * width, init=[])
+        banks = memory.Memory(shape=data.ArrayLayout(pixel, lanes), depth=2 * width, init=[],
+                              attrs=NO_COLLISIONS)
         m.submodules.banks = banks
         bank_write = banks.write_port()
-        bank_read = banks.read_port()
+        bank_read = banks.read_port(domain="comb")
+        bank_data = Signal.like(bank_read.data, reset_less=True)   # the block RAM's register
         full = Signal(2)               # bank b holds a matched group not yet sent
 
         # --- stage A: addresses --------------------------------------------------------------
@@ -646,7 +678,9 @@ class Matcher(wiring.Component):
 
         bank = group[0]
         go = Signal()
-        m.d.comb += go.eq(running & (group < available) & ~full.bit_select(bank, 1))
+        # (`available` is at most `groups`, and `group` is `groups` once a frame's last block
+        # has gone: a group below `available` is one of a frame running.)
+        m.d.comb += go.eq((group < available) & ~full.bit_select(bank, 1))
         m.d.comb += self.busy.eq(go)
 
         reads_r = stores["right"].reads
@@ -705,30 +739,35 @@ class Matcher(wiring.Component):
             with m.Else():
                 m.d.sync += top.eq(top - p)
         with m.If(start):
-            m.d.sync += [running.eq(1), group.eq(0), base.eq(0), x.eq(0), top.eq(0),
-                         column_top.eq(0)]
-        with m.If(go & (top < p) & (x == width - 1) & (group == groups - 1)):
-            m.d.sync += running.eq(0)
+            m.d.sync += [group.eq(0), base.eq(0), x.eq(0), top.eq(0), column_top.eq(0)]
+        at_end = Signal()              # this cycle's block is the frame's last
+        m.d.comb += at_end.eq((top < p) & (x == width - 1) & (group == groups - 1))
+        m.d.sync += [ended.eq(go & at_end), was_running.eq(start | running)]
 
-        # Stages B2 and C: stage B's view and the reads registered twice more: a block RAM's
-        # clock-to-output time leaves no room for the gates in the same cycle, nor for a
-        # route across the chip (the P copies of the side stores spread over it), so each
-        # read lands in flip-flops that can sit beside its block RAM, then in those of the
-        # gates.
+        # Stages B2, B3 and C: stage B's view and the reads registered three times more: a
+        # block RAM's clock-to-output time leaves no room for the gates in the same cycle, nor
+        # for a route across the chip (the P copies of the side stores spread over it), so
+        # each read lands in flip-flops that can sit beside its block RAM, then goes halfway,
+        # then to those of the gates.
         b2_block = Signal(block_layout)
+        b3_block = Signal(block_layout)
         c_block = Signal(block_layout)
-        m.d.sync += [b2_valid.eq(b_valid), c_valid.eq(b2_valid)]
+        m.d.sync += [b2_valid.eq(b_valid), b3_valid.eq(b2_valid), c_valid.eq(b3_valid)]
         with m.If(b_valid):
             m.d.sync += b2_block.eq(b_block)
         with m.If(b2_valid):
-            m.d.sync += c_block.eq(b2_block)
+            m.d.sync += b3_block.eq(b2_block)
+        with m.If(b3_valid):
+            m.d.sync += c_block.eq(b3_block)
         # The reads are taken in every cycle (plain flip-flops: no enable logic between the
         # block RAM and them); stage C looks at them only when c_valid.
         reads = [*reads_r, *reads_l, read_c]
         landed = [Signal.like(r.data, name=f"landed_{k}") for k, r in enumerate(reads)]
+        midway = [Signal.like(r.data, name=f"midway_{k}") for k, r in enumerate(reads)]
         taken_reads = [Signal.like(r.data, name=f"read_{k}") for k, r in enumerate(reads)]
         m.d.sync += [*[near.eq(r.data) for near, r in zip(landed, reads)],
-                     *[far.eq(near) for far, near in zip(taken_reads, landed)]]
+                     *[mid.eq(near) for mid, near in zip(midway, landed)],
+                     *[far.eq(mid) for far, mid in zip(taken_reads, midway)]]
         right_data, left_data = taken_reads[:p], taken_reads[p:2 * p]
         centre_data = taken_reads[-1]
 
@@ -754,14 +793,23 @@ class Matcher(wiring.Component):
             ]
             with m.If(c_valid):
                 m.d.sync += state[lane].eq(result[lane])
-        m.d.comb += [
-            bank_write.addr.eq(c_block.bank * width + c_block.x),
-            bank_write.en.eq(c_valid & c_block.last),
-            bank_write.data.eq(Cat(*[r.as_value() for r in result])),
-        ]
+
+        # --- stage D: a column's D / V / M into its bank, from the column registers (the
+        # bank's block RAMs may sit far from the gates) -------------------------------------
+        d_write = Signal()
+        d_addr = Signal.like(bank_write.addr)
         set_full = Signal(2)
-        with m.If(c_valid & c_block.last & c_block.last_column):
-            m.d.comb += set_full.eq(1 << c_block.bank)
+        m.d.sync += [
+            d_valid.eq(c_valid),
+            d_write.eq(c_valid & c_block.last),
+            d_addr.eq(c_block.bank * width + c_block.x),
+            set_full.eq(Mux(c_valid & c_block.last & c_block.last_column, 1 << c_block.bank, 0)),
+        ]
+        m.d.comb += [
+            bank_write.addr.eq(d_addr),
+            bank_write.en.eq(d_write),
+            bank_write.data.eq(Cat(*[s.as_value() for s in state])),
+        ]
 
         # --- output: the banks in raster order ----------------------------------------------
         # Three stages that advance together: the bank read (`read_valid`, with the lane and
@@ -786,14 +834,17 @@ class Matcher(wiring.Component):
             advance.eq(~self.o.valid | self.o.ready),
             has_next.eq(~idle & (out_group < groups) & full.bit_select(out_bank, 1)),
             bank_read.addr.eq(out_bank * width + out_x),
-            bank_read.en.eq(advance),
         ]
+        # (Read only when a pixel is read out: a bank being filled is never read.)
+        read_now = advance & has_next
         shown = Signal(pixel)
         m.d.comb += shown.eq(word.as_value().word_select(word_lane, pixel.size))
+        with m.If(read_now):
+            m.d.sync += bank_data.eq(bank_read.data)
         with m.If(advance):
             m.d.sync += [
                 read_valid.eq(has_next),
-                word.eq(bank_read.data),
+                word.eq(bank_data),
                 word_valid.eq(read_valid),
                 word_lane.eq(read_lane),
                 word_first.eq(read_first),
