@@ -10,7 +10,9 @@ Runs, each through `trinocular.sim.synth` exactly as `trinocular synth` does:
 * ``keep_up_85k``: enough disparities in parallel to keep up with the cameras, on ECP5-85k;
 * ``paper_640x480_85k``: the paper's configuration at 640 x 480 on ECP5-85k;
 * ``asic_matcher``, ``asic_core``: NAND2 equivalents of the matcher alone and of the whole core
-  (paper's configuration), memories listed apart.
+  (paper's configuration), memories listed apart;
+* ``tracker_25k``, ``asic_tracker``: the gap tracker after the core (``hdl/tracker.py``) on
+  ECP5-25k and as gates.
 
 About six minutes on this machine; progress on stderr.
 """
@@ -35,6 +37,8 @@ RUNS = {
     "paper_640x480_85k": lambda: synthesize(LARGE, device="ecp5-85k"),
     "asic_matcher": lambda: synthesize_asic(PAPER, unit="matcher"),
     "asic_core": lambda: synthesize_asic(PAPER, unit="core"),
+    "tracker_25k": lambda: synthesize(PAPER, device="ecp5-25k", unit="tracker"),
+    "asic_tracker": lambda: synthesize_asic(PAPER, unit="tracker"),
 }
 
 
@@ -130,6 +134,22 @@ def write_report(results, out):
         ]
         lines += [f"| `{m['name']}` | {m['kind']} | {m['depth']} × {m['width']} | {m['bits']} | "
                   f"{m['read_ports']}R {m['write_ports']}W |" for m in a["memories"]]
+    if "tracker_25k" in results or "asic_tracker" in results:
+        lines += ["", "## The gap tracker (after the core, default TrackerParams)", ""]
+        if "tracker_25k" in results:
+            t = results["tracker_25k"]
+            used = t["utilisation"]
+            lines.append(
+                f"On {t['device']}: **{t['fmax_mhz']:.1f} MHz** "
+                f"({'met' if t['meets_timing'] else 'NOT met'}), {t['lut4']} LUT4, "
+                f"{t['flip_flops']} flip-flops, {used['DP16KD']['used']} DP16KD (the gain "
+                f"tables), {used.get('MULT18X18D', {}).get('used', 0)} multipliers (three "
+                "shift-and-add ones instead: one update a frame).")
+        if "asic_tracker" in results:
+            a = results["asic_tracker"]
+            lines.append("")
+            lines.append(f"As gates: **{a['nand2_equivalents']} NAND2 equivalents** "
+                         f"({a['flip_flops']} flip-flops) and {a['rom_bits']} bits of ROM.")
     (out / "fpga.md").write_text("\n".join(lines) + "\n")
 
 
