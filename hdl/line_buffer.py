@@ -4,6 +4,8 @@ from amaranth.hdl import Module, Mux, Shape, Signal
 from amaranth.lib import data, memory, wiring
 from amaranth.lib.wiring import In, Out
 
+from .memories import NO_COLLISIONS, read_value
+
 __all__ = ["LineBuffer"]
 
 
@@ -76,12 +78,10 @@ class LineBuffer(wiring.Component):
     def elaborate(self, platform):
         m = Module()
         word = data.ArrayLayout(self._shape, self._lines)
-        # The word read is never the one written in the same cycle (below), so Yosys need not
-        # emulate read-before-write across the block RAM's two ports (a registered copy of the
-        # write and a multiplexer after the block RAM): `no_rw_check`, which it applies where
-        # it merges a flip-flop into an asynchronous read port, hence the explicit register.
+        # The word read is never the one written in the same cycle (below): no read-before-write
+        # emulation (`hdl/memories.py`), hence the explicit register.
         m.submodules.memory = mem = memory.Memory(shape=word, depth=self._length, init=[],
-                                                  attrs={"no_rw_check": 1})
+                                                  attrs=NO_COLLISIONS)
         read = mem.read_port(domain="comb")
         rd_data = Signal(word, reset_less=True)   # the block RAM's output register
         wr = mem.write_port()
@@ -95,7 +95,7 @@ class LineBuffer(wiring.Component):
         # rd_data always holds the word of `column`: it was read when the previous column was
         # written, and `following` is never the column written in the same cycle (length >= 2).
         with m.If(self.en):
-            m.d.sync += rd_data.eq(read.data)
+            m.d.sync += rd_data.eq(read_value(read, wr))
         m.d.comb += [
             read.addr.eq(following),
             self.o.eq(rd_data),

@@ -5,6 +5,7 @@ from amaranth.lib import data, memory, stream, wiring
 from amaranth.lib.wiring import In, Out
 
 from .config import require_config
+from .memories import NO_COLLISIONS, read_value
 from .raster import EDGE_LAYOUT, input_layout, raster_signature
 
 __all__ = ["Matcher", "match_layout", "column_disparities", "matching_cycles_per_group",
@@ -13,14 +14,10 @@ __all__ = ["Matcher", "match_layout", "column_disparities", "matching_cycles_per
 #: Frame numbers wrap at this many bits.
 FRAME_BITS = 8
 
-#: The matcher's memories never read a word in the cycle it is written (a group is read only
-#: once all its writes are in, a bank only once full, and written only once read out): Yosys
-#: may then take a read that collides with a write as undefined (``no_rw_check``) and need not
-#: emulate read-before-write across a block RAM's two ports, with a registered copy of the
-#: write, an address comparator and a multiplexer between the block RAM and its first
-#: flip-flop. The attribute applies where Yosys merges a flip-flop into an asynchronous read
-#: port (``memory_dff``), hence those ports' explicit data registers.
-NO_COLLISIONS = {"no_rw_check": 1}
+# The matcher's memories never read a word in the cycle it is written (a group is read only
+# once all its writes are in, a bank only once full, and written only once read out): no
+# read-before-write emulation (`NO_COLLISIONS`, see `hdl/memories.py`), hence the explicit
+# data registers of their asynchronous read ports.
 
 #: One flag per camera.
 CAMERA_FLAGS = data.StructLayout({"left": 1, "center": 1, "right": 1})
@@ -167,19 +164,24 @@ class _Store(Elaboratable):
         m = Module()
         c = self._config
         width, lanes = c.width, c.lanes
+        read_ports = []
         for lane, lane_memory in enumerate(self.memories):
             m.submodules[f"lane_{lane}"] = lane_memory
             for read in self.reads:
                 port = lane_memory.read_port(domain="comb")
                 m.d.comb += port.addr.eq(read.addr)
-                with m.If(read.en):
-                    m.d.sync += read.data[lane].eq(port.data)
+                read_ports.append((lane, read, port))
         # The write of one pixel: one lane's memory (`en` has a bit per lane).
         write = _WordWrite(self.depth, self.word)
+        write_ports = []
         for lane, lane_memory in enumerate(self.memories):
             port = lane_memory.write_port()
             m.d.comb += [port.addr.eq(write.addr), port.data.eq(write.data[lane]),
                          port.en.eq(write.en[lane])]
+            write_ports.append(port)
+        for lane, read, port in read_ports:
+            with m.If(read.en):
+                m.d.sync += read.data[lane].eq(read_value(port, write_ports[lane]))
 
         x = Signal(range(width))
         lane = Signal(range(lanes))
@@ -840,7 +842,7 @@ class Matcher(wiring.Component):
         shown = Signal(pixel)
         m.d.comb += shown.eq(word.as_value().word_select(word_lane, pixel.size))
         with m.If(read_now):
-            m.d.sync += bank_data.eq(bank_read.data)
+            m.d.sync += bank_data.eq(read_value(bank_read, bank_write))
         with m.If(advance):
             m.d.sync += [
                 read_valid.eq(has_next),
