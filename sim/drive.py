@@ -322,13 +322,17 @@ def run_feature_extractors(config, cameras, *, frames=1, gaps=0.0, seed=0, table
 
 
 def field_reader(layout, name):
-    """A function from a raw payload integer to the value of field ``name`` of ``layout``."""
+    """A function from a raw payload integer (or an int64 array of them) to the value of field
+    ``name`` of ``layout``, sign-extended where the field is signed."""
     field = layout[name]
     shape = Shape.cast(field.shape)
     offset, mask = field.offset, (1 << shape.width) - 1
 
     def read(raw):
-        return (raw >> offset) & mask
+        value = (raw >> offset) & mask
+        if shape.signed:
+            value = value - (((value >> (shape.width - 1)) & 1) << shape.width)
+        return value
     return read
 
 

@@ -101,6 +101,11 @@ class Estimate:
         return asdict(self)
 
 
+def _time_to_collision(gap, speed, params):
+    """``gap / speed`` when closing faster than ``params.min_closing_mps``, else ``None``."""
+    return gap / speed if speed is not None and speed > params.min_closing_mps else None
+
+
 class Tracker:
     """The gap filter of the module docstring, fed one frame at a time.
 
@@ -194,10 +199,8 @@ class Tracker:
                             note)
         gap = float(self.x[0])
         speed = float(-self.x[1]) + 0.0 if self.hits >= 2 else None   # no "-0.0"
-        ttc = (gap / speed if speed is not None and speed > self.params.min_closing_mps
-               else None)
-        return Estimate(disparity is not None, disparity, measured, gap, speed, ttc, self.age,
-                        note)
+        return Estimate(disparity is not None, disparity, measured, gap, speed,
+                        _time_to_collision(gap, speed, self.params), self.age, note)
 
 
 def track(disparities, distance_scale_m, params=TrackerParams()):
@@ -303,15 +306,14 @@ class FixedTracker:
             distance_cm = int(self.distance_cm[disparity])
         outputs, note = self.update(found, fault, disparity if found else 0,
                                     distance_cm if found else 0, elapsed)
-        measured = self.scale / disparity if found and not fault else None
+        taken = found and not fault
+        seen = (taken, disparity if taken else None, self.scale / disparity if taken else None)
         if not outputs["track"]:
-            return Estimate(found and not fault, disparity if found and not fault else None,
-                            measured, None, None, None, None, note)
+            return Estimate(*seen, None, None, None, None, note)
         gap = outputs["gap_cm"] / 100
         speed = outputs["closing_speed_cms"] / 100 if outputs["speed_valid"] else None
-        ttc = gap / speed if speed is not None and speed > self.params.min_closing_mps else None
-        return Estimate(found and not fault, disparity if found and not fault else None,
-                        measured, gap, speed, ttc, outputs["age"], note)
+        return Estimate(*seen, gap, speed, _time_to_collision(gap, speed, self.params),
+                        outputs["age"], note)
 
     def outputs(self):
         """The unit's ``o`` payload as a dict."""

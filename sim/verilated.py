@@ -305,14 +305,7 @@ def run_tracker(config, params, inputs, *, gaps=0.0, seed=0, quiet=False):
         if proc.returncode != 0:
             raise RuntimeError(f"Verilator tracker harness failed: {proc.stderr.strip()}")
         raw = np.fromfile(tmp / "out.bin", dtype="<u8").reshape(-1, 2).tolist()
-    return [({name: _field(layout_out, name, payload) for name in TRACKER_FIELDS}, latency)
+    readers = {name: field_reader(layout_out, name) for name in TRACKER_FIELDS}
+    return [({name: read(payload) for name, read in readers.items()}, latency)
             for payload, latency in raw]
 
-
-def _field(layout, name, raw):
-    """Field ``name`` of a raw payload, sign-extended where the field is signed."""
-    from amaranth.hdl import Shape
-
-    shape = Shape.cast(layout[name].shape)
-    value = field_reader(layout, name)(raw)
-    return value - (1 << shape.width) if shape.signed and value >> (shape.width - 1) else value
