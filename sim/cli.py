@@ -415,20 +415,22 @@ def cmd_verilog(args):
 
 def cmd_evaluate(args):
     from .evaluate import evaluate
+    from .tsukuba import is_set
 
     out = _check_out_dir(args.out)
     if args.seeds is not None and args.seeds < 1:
         raise InputError(f"--seeds must be at least 1, not {args.seeds}")
     if args.data:
         data = Path(args.data)
-        if not (data / "truedisp.row3.col3.pgm").is_file():
+        if not is_set(data):
             raise InputError(f"--data {data}: no Tsukuba set there "
-                             "(truedisp.row3.col3.pgm and scene1.row3.col1…5.ppm)")
+                             "(truedisp.row3.col3 and scene1.row3.col1…5, .png or .ppm/.pgm)")
     else:
         data = _default_data()
         if data is None:
-            print("trinocular evaluate: note: no Tsukuba set found (give --data DIR); "
-                  "the report leaves it out", file=sys.stderr)
+            print("trinocular evaluate: note: no Tsukuba set in $TRINOCULAR_DATA/tsukuba (give "
+                  "--data DIR, or unset it for the package's own); the report leaves it out",
+                  file=sys.stderr)
     with staged_folder(out, last="evaluation.md") as stage:
         figures = evaluate(stage, quick=args.quick, seeds=args.seeds, data_dir=data,
                            verilator=not args.no_verilator)
@@ -488,14 +490,12 @@ def cmd_build(args):
 
 
 def _default_data():
-    """The Tsukuba folder beside the checkout or in $TRINOCULAR_DATA, if there is one."""
-    import os
+    """The Tsukuba set in $TRINOCULAR_DATA/tsukuba, else the package's own; None if that
+    variable names a folder without it."""
+    from .tsukuba import default_folder, is_set
 
-    env = os.environ.get("TRINOCULAR_DATA")
-    candidates = [Path(env) / "tsukuba"] if env else []
-    candidates += [Path.cwd().parent / "shared" / "data" / "tsukuba",
-                   Path(__file__).resolve().parents[2] / "shared" / "data" / "tsukuba"]
-    return next((c for c in candidates if (c / "truedisp.row3.col3.pgm").exists()), None)
+    folder = default_folder()
+    return folder if is_set(folder) else None
 
 
 def build_parser():
@@ -609,14 +609,14 @@ def build_parser():
                                    "images, ablations of the paper's choices and OpenCV's "
                                    "block matchers, and write evaluation.md with tables and "
                                    "plots.")
-    p.add_argument("--out", default="docs", metavar="DIR",
+    p.add_argument("--out", default="docs/results", metavar="DIR",
                    help="folder for evaluation.md and its plots (default %(default)s)")
     p.add_argument("--quick", action="store_true", help="a small subset (what CI runs)")
     p.add_argument("--seeds", type=_parse_int, default=None, metavar="N",
                    help="seeds per case (default 3, or 1 with --quick)")
     p.add_argument("--data", metavar="DIR",
-                   help="the Tsukuba folder (default: $TRINOCULAR_DATA/tsukuba or "
-                        "../shared/data/tsukuba)")
+                   help="the Tsukuba folder (default: $TRINOCULAR_DATA/tsukuba, else the "
+                        "set the package carries)")
     p.add_argument("--no-verilator", action="store_true",
                    help="do not confirm a sample of cases on the exported Verilog")
     p.set_defaults(func=cmd_evaluate)

@@ -20,9 +20,12 @@ from ..hdl.tables import sobel_table
 from . import model
 from .pictures import _pyplot, disparity_picture, histogram_picture
 from .scene import SceneSpec, render_scene
+from .tsukuba import is_set as tsukuba_set
+from .tsukuba import load as load_tsukuba
+from .tsukuba import triplet as tsukuba_triplet
 
 __all__ = ["DISTANCES", "ILLUMINATIONS", "scene_case", "distance_error", "accuracy",
-           "match_binocular", "peer_disparity", "load_tsukuba", "evaluate", "Case"]
+           "match_binocular", "peer_disparity", "evaluate", "Case"]
 
 DISTANCES = (5.0, 10.0, 15.0, 20.0, 30.0, 40.0, 60.0, 80.0)
 ILLUMINATIONS = (1.0, 0.5, 0.25)
@@ -228,31 +231,11 @@ def _summary(config, cases, tsukuba):
     return lines
 
 
-def load_tsukuba(data_dir):
-    """The Tsukuba views ``scene1.row3.col1…5.ppm`` (gray, keyed 1…5) and the centre's
-    ``truedisp.row3.col3.pgm`` (key ``"truth"``), the 256 × 256 window of each.
-
-    Raises
-    ------
-    InputError
-        A file missing or not an image (see `trinocular.sim.api.load_image`).
-    """
-    from .api import load_image
-
-    data_dir = Path(data_dir)
-    window = (slice(16, 272), slice(64, 320))
-    names = {c: f"scene1.row3.col{c}.ppm" for c in range(1, 6)}
-    names["truth"] = "truedisp.row3.col3.pgm"
-    return {key: load_image(data_dir / name, notes=lambda _: None)[window]
-            for key, name in names.items()}
-
-
-def _tsukuba_section(config, tsukuba):
+def _tsukuba_section(config, views):
     rows = []
     figures = {}
     for step, cols in ((1, (2, 3, 4)), (2, (1, 3, 5))):
-        images = [tsukuba[c] for c in cols]
-        truth = tsukuba["truth"].astype(np.float64) / 16.0 * step
+        *images, truth = tsukuba_triplet(views, step)
         for dmax in (config.max_disparity, 16 * step):
             c = config.replace(max_disparity=dmax)
             result = model.run_model(c, *images)
@@ -414,7 +397,7 @@ def evaluate(out_dir, *, quick=False, seeds=None, data_dir=None, verilator=True)
     # Read first: a bad file in the data folder fails the command before the sweep, not after.
     data_dir = Path(data_dir) if data_dir else None
     images = None
-    if data_dir is not None and (data_dir / "truedisp.row3.col3.pgm").exists():
+    if data_dir is not None and tsukuba_set(data_dir):
         images = load_tsukuba(data_dir)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -215,8 +215,6 @@ def test_colour_notes_do_not_precede_an_error(capsys, tmp_path, triplet, work):
 @pytest.fixture
 def tsukuba_copy(tmp_path):
     """A folder of links to the Tsukuba files, for one of them to be spoilt."""
-    if not (TSUKUBA / "truedisp.row3.col3.pgm").exists():
-        pytest.skip(f"no Tsukuba data at {TSUKUBA}")
     folder = tmp_path / "tsukuba"
     folder.mkdir()
     for source in TSUKUBA.iterdir():
@@ -224,7 +222,7 @@ def tsukuba_copy(tmp_path):
     return folder
 
 
-@pytest.mark.parametrize("name", ["scene1.row3.col2.ppm", "truedisp.row3.col3.pgm"])
+@pytest.mark.parametrize("name", ["scene1.row3.col2.png", "truedisp.row3.col3.png"])
 @pytest.mark.parametrize("kind", ["nonexistent", "directory", "empty", "truncated pgm",
                                   "huge png"])
 def test_evaluate_bad_data_file(capsys, tmp_path, tsukuba_copy, work, name, kind):
@@ -332,8 +330,8 @@ def test_scene_failure_midway_leaves_no_folder(capsys, monkeypatch, work):
 
 
 def test_evaluate_failure_midway_keeps_the_folder_as_it_was(capsys, monkeypatch, tmp_path):
-    """The report's folder (docs/ by default) holds other files; they and the last report stay
-    as they were when a run fails."""
+    """The report's folder (docs/results/ by default) holds other files; they and the last
+    report stay as they were when a run fails."""
     docs = tmp_path / "docs"
     docs.mkdir()
     (docs / "model.md").write_text("model\n")
@@ -414,3 +412,14 @@ def test_result_json_of_a_complete_folder(capsys, triplet, tmp_path):
     assert json.loads((out / "result.json").read_text()) == json.loads(stdout)
     assert (out / "histogram.png").exists() and (out / "disparity.npy").exists()
     shutil.rmtree(out)
+
+
+def test_a_verilator_build_without_a_compiler(capsys, monkeypatch, triplet, tmp_path, work):
+    # Before anything is exported: the error says what to install, and the numpy way out.
+    monkeypatch.setenv("TRINOCULAR_CACHE", str(tmp_path / "empty-cache"))
+    which = shutil.which
+    monkeypatch.setattr("shutil.which", lambda name, *args, **kwargs:
+                        None if name in ("g++", "make") else which(name, *args, **kwargs))
+    run = [arg if arg != "numpy" else "verilator" for arg in COMMANDS["run"](triplet, work / "o")]
+    assert_fails(capsys, run, "g++ and make not found", "apt-get install g++ make",
+                 "--backend numpy")

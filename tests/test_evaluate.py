@@ -8,7 +8,7 @@ from trinocular.hdl.config import StereoConfig
 from trinocular.sim import evaluate
 from trinocular.sim.scene import SceneSpec
 
-from conftest import DATA
+from conftest import TSUKUBA
 from test_cli import assert_one_line_error, trinocular
 
 CONFIG = StereoConfig()
@@ -65,8 +65,9 @@ def test_binocular_matching_against_a_brute_force_reference():
     assert (disparity >= 0).sum() > 50 and multi.any()
 
 
+@pytest.mark.slow
 def test_quick_run_writes_the_report(tmp_path):
-    proc = trinocular("evaluate", "--quick", "--out", tmp_path, "--data", DATA / "tsukuba")
+    proc = trinocular("evaluate", "--quick", "--out", tmp_path, "--data", TSUKUBA)
     assert proc.returncode == 0, proc.stderr
     text = (tmp_path / "evaluation.md").read_text()
     for heading in ("## Summary", "## Synthetic road scenes", "## Real images: Tsukuba",
