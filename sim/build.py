@@ -9,7 +9,7 @@ from ..hdl.tables import distance_table
 from .board import TEST_DISTANCE_M, result_line, stored_triplet
 from .model import run_model
 from .result import InputError, write_atomically
-from .synth import DEVICES, fpga_tool, synth_ecp5
+from .synth import DEVICES, fpga_tools, synth_ecp5
 from .tools import reporter, run_step
 
 __all__ = ["BOARDS", "SOURCES", "NAME", "build_bitstream", "board_design", "pin_constraints"]
@@ -52,7 +52,7 @@ def build_bitstream(config, out_dir, *, board="ulx3s", source="test",
     if board not in BOARDS:
         raise InputError(f"unknown board {board!r} (choose from {', '.join(BOARDS)})")
     say = reporter("build", quiet)
-    tools = {name: fpga_tool(f"yowasp-{name}") for name in ("yosys", "nextpnr-ecp5", "ecppack")}
+    tools = fpga_tools(say, "yosys", "nextpnr-ecp5", "ecppack")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     for stale in (out / f"{NAME}.bit", out / "build.json"):

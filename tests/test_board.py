@@ -14,7 +14,7 @@ from trinocular.sim.board import result_line, run_board, stored_triplet
 from trinocular.sim.build import pin_constraints
 from trinocular.sim.model import run_model
 
-from test_cli import assert_one_line_error, trinocular
+from test_cli import FLOW_TIMEOUT, assert_one_line_error, trinocular
 
 # Small enough for the Amaranth simulator, with a lead vehicle the model finds (d = 3).
 BOARD = StereoConfig(width=48, height=32, max_disparity=8, focal_px=150.0)
@@ -98,11 +98,12 @@ def test_pin_assignment_file_is_what_the_build_writes():
     assert 'LOCATE COMP "uart_0__tx' in committed
 
 
+@pytest.mark.slow
 def test_build_writes_a_bitstream_that_should_print_the_models_line(tmp_path):
     out = tmp_path / "build"
     proc = trinocular("build", "--board", "ulx3s", "--width", "48", "--height", "32",
                       "--max-disparity", "8", "--focal-px", "150", "--distance", "15",
-                      "--out", out)
+                      "--out", out, timeout=FLOW_TIMEOUT)
     assert proc.returncode == 0, proc.stderr[-3000:]
     bitstream = out / "trinocular_ulx3s.bit"
     assert bitstream.stat().st_size > 100_000            # an LFE5U-85F image, compressed

@@ -14,6 +14,9 @@ from trinocular.sim.result import MAP_DTYPES
 
 # Small frames keep every command quick; Dmax 8 fits 32-pixel-wide images.
 SMALL = ["--max-disparity", "8"]
+#: Seconds a synthesis or bitstream build may take in a test: on a new machine the yowasp tools
+#: first compile themselves, a minute or two each, while the other worker runs tests too.
+FLOW_TIMEOUT = 1200
 
 
 def trinocular_exe():
@@ -21,9 +24,11 @@ def trinocular_exe():
     return str(beside) if beside.exists() else shutil.which("trinocular")
 
 
-def trinocular(*args, cwd=None):
+def trinocular(*args, cwd=None, timeout=300):
+    """Run the installed command; ``timeout`` seconds is a hang, not a slow machine (the FPGA
+    flows take a longer one: on a new machine the yowasp tools compile themselves first)."""
     return subprocess.run([trinocular_exe(), *map(str, args)], capture_output=True, text=True,
-                          cwd=cwd, timeout=300)
+                          cwd=cwd, timeout=timeout)
 
 
 def assert_one_line_error(proc, *fragments):
