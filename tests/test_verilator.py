@@ -162,6 +162,7 @@ def test_small_frames_match_the_amaranth_simulator_frame_for_frame(small_images)
     assert verilog["cycles"] == amaranth["cycles"]
 
 
+@pytest.mark.slow
 def test_full_frame_of_the_keep_up_configuration_equals_the_model():
     # P = 8 with overlapping frames (the configuration docs/fpga.md places at 100 MHz on
     # ECP5-85k), one 256 x 256 frame with camera gaps and back-pressure, bit-exact.
