@@ -1,8 +1,8 @@
 """The one frozen configuration shared by the numpy model and the gateware.
 
-Every parameter of the pipeline (DESIGN.md §1–2) lives here, is validated when the object is made,
-and is read by both `trinocular.sim.model` and the `trinocular.hdl` components, so that the two
-cannot drift apart.
+Every parameter of the pipeline (docs/model.md §1–4) lives here, is validated when the object is
+made, and is read by both `trinocular.sim.model` and the `trinocular.hdl` components, so that the
+two cannot drift apart.
 """
 
 from dataclasses import asdict, dataclass, fields, replace

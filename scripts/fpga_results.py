@@ -1,7 +1,7 @@
-"""The FPGA and ASIC figures of issue 6, measured with the open flow from PyPI, written to
-docs/fpga.md (a table per question) and docs/fpga.json (every report in full).
+"""The FPGA and ASIC figures, measured with the open flow from PyPI, written to
+docs/results/fpga.md (a table per question) and docs/results/fpga.json (every report in full).
 
-    python scripts/fpga_results.py [--out docs] [--only NAME ...]
+    python scripts/fpga_results.py [--out docs/results] [--only NAME ...] [--report-only]
 
 Runs, each through `trinocular.sim.synth` exactly as `trinocular synth` does:
 
@@ -78,7 +78,7 @@ def write_report(results, out):
                              "≥ 200 frames/s", 100, 200),
                ("keep_up_85k", "keeping up with the cameras on ECP5-85k: Fmax ≥ 100 MHz, "
                                "≥ 1500 frames/s", 100, 1500)]
-    lines += ["", "| target (issue 6) | measured | reached |", "|---|---|---|"]
+    lines += ["", "| target | measured | reached |", "|---|---|---|"]
     for name, what, mhz, fps in targets:
         if name in results:
             r = results[name]
@@ -155,7 +155,7 @@ def write_report(results, out):
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", default="docs", help="output folder (default %(default)s)")
+    parser.add_argument("--out", default="docs/results", help="output folder (default %(default)s)")
     parser.add_argument("--only", nargs="+", choices=list(RUNS), help="run only these")
     parser.add_argument("--report-only", action="store_true",
                         help="rewrite fpga.md from fpga.json without running anything")

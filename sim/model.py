@@ -1,8 +1,9 @@
 """The bit-exact numpy model of the trinocular pipeline: the executable specification.
 
-Each function is one stage of figure 1 of Masaki & Gupta (1994) as DESIGN.md §1 states it, and
-cites the paper's section for its rule. The gateware in `trinocular.hdl` must produce the same
-maps bit for bit; when a rule changes, it changes here, in the gateware and in the tests at once.
+Each function is one stage of figure 1 of Masaki & Gupta, "Image-Information Systems for Traffic
+Management" (MIT, 1994), as docs/model.md states it, and cites the paper's section for its rule.
+The gateware in `trinocular.hdl` must produce the same maps bit for bit; when a rule changes, it
+changes here, in the gateware and in the tests at once.
 
 Conventions: images are ``I[y, x]``, ``uint8``, row 0 at the top. A scene point at column ``x``
 of the centre image is at ``x − d`` in the right image and ``x + d`` in the left one.

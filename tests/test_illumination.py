@@ -1,4 +1,5 @@
-"""Sobel-Ratio's point (§4.2, DESIGN.md §1.1): edges in bright regions do not depend on the light.
+"""Sobel-Ratio's point (§4.2, docs/model.md §1.1): edges in bright regions do not depend on the
+light.
 
 The same image at full and at half intensity goes through the thinning with the Sobel-Ratio PROM
 and with a plain-Sobel PROM; in the bright regions (where both column sums stay above the dark

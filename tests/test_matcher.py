@@ -122,7 +122,7 @@ def test_the_schedule_is_the_closed_formula_when_s_and_r_are_apart(config):
 
 
 def test_the_papers_cycle_count():
-    # §4.3 / DESIGN.md §1.4: 32 row groups · Σ_d (256 − 2d) = 496 640 at 256², Dmax 96, 8 lanes.
+    # §4.3 / docs/model.md §2: 32 row groups · Σ_d (256 − 2d) = 496 640 at 256², Dmax 96, 8 lanes.
     assert Matcher(StereoConfig()).matching_cycles_per_frame == 496_640
     # Eight disparities in parallel: 66 560 cycles, within 1.6 % of the cameras' 65 536 pixels.
     assert Matcher(StereoConfig(parallel_disparities=8)).matching_cycles_per_frame == 66_560

@@ -1,4 +1,4 @@
-"""The numpy model's rules on hand-made cases, and against brute-force readings of DESIGN.md §1."""
+"""The numpy model's rules on hand-made cases, and against brute-force readings of docs/model.md."""
 
 import itertools
 
@@ -215,7 +215,7 @@ class TestSegmentFilter:
 # --- §4.3 matching -------------------------------------------------------------------------------
 
 def match_reference(right, center, left, dmax):
-    """Brute force from DESIGN.md §1.4, one pixel and one disparity at a time."""
+    """Brute force from docs/model.md §2, one pixel and one disparity at a time."""
     (rp, rn), (cp, cn), (lp, ln) = right, center, left
     h, w = cp.shape
 
