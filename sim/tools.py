@@ -43,7 +43,7 @@ def reporter(prefix, quiet=False):
 
 def prepare_tool(say, command):
     """Run ``command --version`` once before the real steps, so that a YoWASP tool's first run,
-    which compiles the tool for this machine (a minute or two each, once: YoWASP caches it),
+    which compiles the tool for this machine (up to a minute each, once: YoWASP caches it),
     is a step of its own that says so, not a silent wait inside the first real step with
     YoWASP's notice mixed into that step's output."""
     name = Path(command).name
@@ -54,7 +54,7 @@ def prepare_tool(say, command):
         for line in proc.stderr:
             lines.append(line)
             if line.startswith(_YOWASP_COMPILING):
-                say(f"compiling {name} for this machine, once (a minute or two; YoWASP keeps "
+                say(f"compiling {name} for this machine, once (up to a minute; YoWASP keeps "
                     "it in its cache, YOWASP_CACHE_DIR or ~/.cache/YoWASP)")
     if proc.returncode != 0:
         raise InputError(f"{name} --version failed (exit {proc.returncode}): "

@@ -15,7 +15,7 @@ from trinocular.sim.result import MAP_DTYPES
 # Small frames keep every command quick; Dmax 8 fits 32-pixel-wide images.
 SMALL = ["--max-disparity", "8"]
 #: Seconds a synthesis or bitstream build may take in a test: on a new machine the yowasp tools
-#: first compile themselves, a minute or two each, while the other worker runs tests too.
+#: first compile themselves, up to a minute each, while the other worker runs tests too.
 FLOW_TIMEOUT = 1200
 
 
