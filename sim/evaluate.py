@@ -6,9 +6,12 @@ Every figure is computed here from renders and runs in this process; :func:`eval
 with the gateware; a sample of cases is confirmed on the exported Verilog under Verilator.
 """
 
+import multiprocessing
+import os
 import statistics
 import sys
 import time
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -31,6 +34,19 @@ DISTANCES = (5.0, 10.0, 15.0, 20.0, 30.0, 40.0, 60.0, 80.0)
 ILLUMINATIONS = (1.0, 0.5, 0.25)
 QUICK_DISTANCES = (10.0, 20.0, 40.0)
 QUICK_ILLUMINATIONS = (1.0, 0.25)
+#: The seeds the post-filter defaults were chosen on (``scripts/sweep_defaults.py``: 0…5); the
+#: report's scenes start at :data:`REPORT_SEED`, so that no figure here comes from a tuning seed.
+TUNING_SEEDS = range(6)
+REPORT_SEED = 100
+#: The detection sweep: every metre, day and dusk, many seeds, so that a failure between the
+#: table's distances shows (the parity blind spot, at disparities near n + ½, is a few metres
+#: wide at 30 to 60 m).
+SWEEP_DISTANCES = tuple(float(d) for d in range(5, 81))
+SWEEP_ILLUMINATIONS = (1.0, 0.5)
+SWEEP_SEEDS = 8
+QUICK_SWEEP_DISTANCES = (20.0, 34.0, 54.0)
+#: Sweeps of more scenes than this are spread over the machine's cores.
+_POOL_FROM = 40
 
 
 @dataclass
@@ -142,15 +158,42 @@ def _progress(label, n, total):
           flush=True)
 
 
+def _case_of(job):
+    config, spec, peers, table = job
+    return scene_case(config, spec, peers=peers, table=table)[0]
+
+
+def _cases(config, specs, *, peers=True, table=None, label="scenes"):
+    """The :class:`Case` of every spec, in order, on all cores when there are many."""
+    jobs = [(config, spec, peers, table) for spec in specs]
+    if len(jobs) < _POOL_FROM or (os.cpu_count() or 1) == 1:
+        return _collect(map(_case_of, jobs), label, len(jobs))
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(os.cpu_count(), mp_context=context) as pool:
+        return _collect(pool.map(_case_of, jobs, chunksize=4), label, len(jobs))
+
+
+def _collect(results, label, total):
+    cases = []
+    for case in results:
+        cases.append(case)
+        _progress(label, len(cases), total)
+    return cases
+
+
 def _sweep(config, distances, illuminations, seeds, table=None, peers=True, label="scenes"):
-    specs = [SceneSpec(lead_distance_m=d, illumination=i, second_vehicle_m=s, seed=seed)
+    specs = [SceneSpec(lead_distance_m=d, illumination=i, second_vehicle_m=s,
+                       seed=REPORT_SEED + seed)
              for d in (*distances, None) for i in illuminations for s in (None, 25.0)
              for seed in range(seeds)]
-    cases = []
-    for n, spec in enumerate(specs, 1):
-        cases.append(scene_case(config, spec, peers=peers, table=table)[0])
-        _progress(label, n, len(specs))
-    return cases
+    return _cases(config, specs, peers=peers, table=table, label=label)
+
+
+def _peer_within(case, kind, config):
+    """Whether peer ``kind`` found the lead vehicle within ±1 disparity (in metres at its
+    distance, ``Z² / (f · B)``)."""
+    quantum = case.distance * case.distance / config.distance_scale_m
+    return case.peer[kind] is not None and abs(case.peer[kind] - case.distance) <= quantum
 
 
 def _synthetic_section(config, cases, distances, illuminations):
@@ -169,8 +212,8 @@ def _synthetic_section(config, cases, distances, illuminations):
                 _fmt(100 * statistics.median(abs(e[1]) for e in errors) if errors else None, 1,
                      " %"),
                 f"±{quantum:.2f}",
-                f"{sum(c.peer['StereoBM'] is not None and abs(c.peer['StereoBM'] - d) <= quantum for c in sel)}/{len(sel)}",  # noqa: E501
-                f"{sum(c.peer['StereoSGBM'] is not None and abs(c.peer['StereoSGBM'] - d) <= quantum for c in sel)}/{len(sel)}",  # noqa: E501
+                *(f"{sum(_peer_within(c, kind, config) for c in sel)}/{len(sel)}"
+                  for kind in ("StereoBM", "StereoSGBM")),
             ])
     empty = [c for c in cases if c.distance is None]
     false = sum(c.found for c in empty)
@@ -186,16 +229,117 @@ def _synthetic_section(config, cases, distances, illuminations):
     return text, false
 
 
-def _summary(config, cases, tsukuba):
+def _detection_sweep(config, distances, illuminations, seeds):
+    """A lead vehicle at each of ``distances``, each light, ``seeds`` report seeds; no vehicle in
+    the next lane (the table's sweep has those)."""
+    specs = [SceneSpec(lead_distance_m=d, illumination=i, seed=REPORT_SEED + seed)
+             for d in distances for i in illuminations for seed in range(seeds)]
+    return _cases(config, specs, label="every metre")
+
+
+_DETECTORS = ("core", "StereoBM", "StereoSGBM")
+
+
+def _detected(case, kind, config):
+    return case.within_quantisation if kind == "core" else _peer_within(case, kind, config)
+
+
+def _detection_rates(config, cases):
+    """``{(kind, light): (distances, rates)}``: the share of scenes within ±1 d per distance."""
+    rates = {}
+    for kind in _DETECTORS:
+        for light in sorted({c.illumination for c in cases}, reverse=True):
+            distances = sorted({c.distance for c in cases if c.illumination == light})
+            rates[kind, light] = (distances, [
+                statistics.mean(_detected(c, kind, config) for c in cases
+                                if c.distance == d and c.illumination == light)
+                for d in distances])
+    return rates
+
+
+def _detection_section(config, cases, out):
+    """The sweep at every metre: totals by light and range, the distances the core misses
+    most, and ``detection.png`` (the rate against distance, core and peers)."""
+    lights = sorted({c.illumination for c in cases}, reverse=True)
+    ranges = ((5, 60), (61, 80))
+    rows = []
+    for light in lights:
+        for lo, hi in ranges:
+            sel = [c for c in cases if c.illumination == light and lo <= c.distance <= hi]
+            if sel:
+                swept = sorted({c.distance for c in sel})
+                rows.append([f"{swept[0]:g}–{swept[-1]:g} m", f"{light:g}", len(sel), *(
+                    f"{sum(_detected(c, k, config) for c in sel)} "
+                    f"({100 * statistics.mean(_detected(c, k, config) for c in sel):.1f} %)"
+                    for k in _DETECTORS)])
+    text = _table(["lead vehicle", "light", "scenes", "core within ±1 d",
+                   "StereoBM within ±1 d", "StereoSGBM within ±1 d"], rows)
+    worst = []
+    for d in sorted({c.distance for c in cases}):
+        sel = [c for c in cases if c.distance == d]
+        missed = sum(not c.within_quantisation for c in sel)
+        if missed:
+            worst.append((missed / len(sel), d, missed, len(sel)))
+    if worst:
+        listed = ", ".join(f"{d:g} m (d = {config.distance_scale_m / d:.2f}): {m}/{n}"
+                           for _, d, m, n in sorted(worst, reverse=True)[:10])
+        text += f"\n\nWhere the core misses most (missed or off by more than 1 d): {listed}."
+    _detection_plot(config, _detection_rates(config, cases), out / "detection.png")
+    return text
+
+
+def _detection_plot(config, rates, path):
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(10, 4))
+    styles = {"core": "-", "StereoBM": "--", "StereoSGBM": ":"}
+    lights = sorted({light for _, light in rates}, reverse=True)
+    for (kind, light), (distances, rate) in rates.items():
+        ax.plot(distances, [100 * r for r in rate], styles[kind],
+                color=f"C{lights.index(light)}", label=f"{kind}, light {light:g}")
+    top = max(max(d) for d, _ in rates.values())
+    low = min(min(d) for d, _ in rates.values())
+    for n in range(1, 100):          # disparities n + ½: where the paper's rule has no match
+        z = config.distance_scale_m / (n + 0.5)
+        if low <= z <= top:
+            ax.axvline(z, color="0.85", lw=0.8, zorder=0)
+    ax.set_xlabel("true distance (m); grey: disparity n + ½")
+    ax.set_ylabel("within ±1 disparity (% of scenes)")
+    ax.set_ylim(-2, 102)
+    ax.legend(fontsize=8, ncol=3, loc="lower left")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def _span(distances):
+    """``5…80`` for a run of whole metres, else the list."""
+    whole = list(range(int(distances[0]), int(distances[-1]) + 1))
+    if len(distances) > 3 and [float(d) for d in whole] == list(distances):
+        return f"every metre from {whole[0]} to {whole[-1]}"
+    return ", ".join(f"{d:g}" for d in distances)
+
+
+def _summary(config, cases, tsukuba, dense=None):
     """Sentences computed from the results: what works, where it fails, by how much."""
     lines = []
+    if dense:
+        near = [c for c in dense if c.distance <= 60]
+        seeds = len({c.seed for c in dense})
+        lights = " and ".join(f"{i:g}" for i in sorted({c.illumination for c in dense},
+                                                       reverse=True))
+        ok = sum(c.within_quantisation for c in near)
+        lines.append(f"- Lead vehicle at {_span(sorted({c.distance for c in near}))} m, light "
+                     f"{lights}, {seeds} seed{'s' if seeds > 1 else ''} each: **{ok} of "
+                     f"{len(near)} ({100 * ok / len(near):.1f} %)** within ±1 disparity of the "
+                     "truth (next section).")
     day = [c for c in cases if c.distance is not None and c.distance <= 60 and
            c.illumination == 1.0]
     ok = sum(c.within_quantisation for c in day)
     swept = sorted({c.distance for c in day})
     if swept:
-        lines.append(f"- Day light, lead vehicle {swept[0]:g} to {swept[-1]:g} m: **{ok} of "
-                     f"{len(day)}** within ±1 disparity of the truth.")
+        lines.append(f"- The table's sweep, day light, lead vehicle at "
+                     f"{', '.join(f'{d:g}' for d in swept)} m: **{ok} of {len(day)}** within "
+                     "±1 disparity of the truth.")
     misses = {}
     for c in cases:
         if c.distance is not None and not c.within_quantisation:
@@ -269,7 +413,8 @@ def _ablation_section(config, seeds, distances):
                         ("plain Sobel PROM", sobel_table(config))):
         cells = [name]
         for i in ILLUMINATIONS:
-            cases = [scene_case(config, SceneSpec(lead_distance_m=d, illumination=i, seed=s),
+            cases = [scene_case(config, SceneSpec(lead_distance_m=d, illumination=i,
+                                                  seed=REPORT_SEED + s),
                                 peers=False, table=table)[0]
                      for d in distances for s in range(seeds)]
             cells.append(f"{sum(c.within_quantisation for c in cases)}/{len(cases)}")
@@ -285,7 +430,7 @@ def _ablation_section(config, seeds, distances):
         good = total = found = n = 0
         for d in distances:
             for s in range(seeds):
-                scene = render(c, SceneSpec(lead_distance_m=d, seed=s))
+                scene = render(c, SceneSpec(lead_distance_m=d, seed=REPORT_SEED + s))
                 result = model.run_model(c, scene.left, scene.center, scene.right)
                 seg = {cam: (result.maps[f"segments_{cam}_pos"],
                              result.maps[f"segments_{cam}_neg"]) for cam in model.CAMERAS}
@@ -408,6 +553,10 @@ def evaluate(out_dir, *, quick=False, seeds=None, data_dir=None, verilator=True)
 
     cases = _sweep(config, distances, illuminations, seeds)
     synthetic, false = _synthetic_section(config, cases, distances, illuminations)
+    dense_distances = QUICK_SWEEP_DISTANCES if quick else SWEEP_DISTANCES
+    dense_seeds = 1 if quick else SWEEP_SEEDS
+    dense = _detection_sweep(config, dense_distances, SWEEP_ILLUMINATIONS, dense_seeds)
+    detection = _detection_section(config, dense, out)
     _plots(config, cases, distances, out)
     tsukuba = None
     if images is not None:
@@ -423,12 +572,26 @@ def evaluate(out_dir, *, quick=False, seeds=None, data_dir=None, verilator=True)
         "",
         "## Summary",
         "",
-        *_summary(config, cases, tfig if tsukuba else None),
+        *_summary(config, cases, tfig if tsukuba else None, dense),
+        "",
+        "## Detection at every metre",
+        "",
+        f"Lead vehicle at {_span(dense_distances)} m, light "
+        f"{', '.join(f'{i:g}' for i in SWEEP_ILLUMINATIONS)} (day and dusk), {dense_seeds} "
+        f"seed(s) each (seeds from {REPORT_SEED}; the defaults were chosen on seeds "
+        f"{TUNING_SEEDS.start}…{TUNING_SEEDS.stop - 1}): a grid dense enough that a failure "
+        "between the table's distances shows. *Within ±1 d* as in the table below; the peers "
+        "through the same post filter on the same centre edge pixels.",
+        "",
+        detection,
+        "",
+        "![detection rate against distance](detection.png)",
         "",
         "## Synthetic road scenes",
         "",
         f"Lead vehicle at {', '.join(f'{d:g}' for d in distances)} m, light "
-        f"{', '.join(f'{i:g}' for i in illuminations)}, {seeds} seed(s), each with and without a "
+        f"{', '.join(f'{i:g}' for i in illuminations)}, {seeds} seed(s) (from {REPORT_SEED}), "
+        "each with and without a "
         "vehicle in the next lane at 25 m. *Within ±1 d*: found, at a disparity within one of "
         "the truth (the measurement's quantisation, `Z² / (f · B)` in metres: column *±1 d "
         "is*). The errors are over the scenes where something was found. The peers get their "
@@ -438,7 +601,7 @@ def evaluate(out_dir, *, quick=False, seeds=None, data_dir=None, verilator=True)
         "",
         "![measured against true distance](distance.png)",
     ]
-    figures = {"cases": cases, "false_detections": false}
+    figures = {"cases": cases, "false_detections": false, "dense": dense}
 
     if tsukuba is not None:
         figures["tsukuba"] = tfig

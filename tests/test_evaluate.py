@@ -70,12 +70,16 @@ def test_quick_run_writes_the_report(tmp_path):
     proc = trinocular("evaluate", "--quick", "--out", tmp_path, "--data", TSUKUBA)
     assert proc.returncode == 0, proc.stderr
     text = (tmp_path / "evaluation.md").read_text()
-    for heading in ("## Summary", "## Synthetic road scenes", "## Real images: Tsukuba",
-                    "## Ablations", "## Time per frame", "## Pictures", "## Gateware"):
+    for heading in ("## Summary", "## Detection at every metre", "## Synthetic road scenes",
+                    "## Real images: Tsukuba", "## Ablations", "## Time per frame", "## Pictures",
+                    "## Gateware"):
         assert heading in text, heading
+    # The quick sweep holds two blind-spot distances (d = 5.65 and 3.56, near n + ½): the paper's
+    # rule misses them in the report's seeds, and the report says so.
+    assert "Where the core misses most" in text and "54 m (d = 3.56)" in text
     assert "| 20 m | 1 | 9.6 |" in text
     assert "1 of 1 sample scenes" in text
-    for picture in ("distance.png", "scene_20m_light1_disparity.png",
+    for picture in ("distance.png", "detection.png", "scene_20m_light1_disparity.png",
                     "scene_20m_light1_histogram.png"):
         assert (tmp_path / picture).stat().st_size > 1000, picture
     assert "lead vehicles within ±1 disparity" in proc.stdout
