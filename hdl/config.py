@@ -7,7 +7,7 @@ two cannot drift apart.
 
 from dataclasses import asdict, dataclass, fields, replace
 
-__all__ = ["StereoConfig", "MAX_SIZE", "require_config"]
+__all__ = ["StereoConfig", "MAX_SIZE", "require_config", "require_whole_pixels"]
 
 #: Largest frame side the address counters are sized for.
 MAX_SIZE = 4096
@@ -36,8 +36,15 @@ class StereoConfig:
     width, height : int
         Frame size in pixels (8-bit gray). Default 256 × 256, the paper's feature image size.
     max_disparity : int
-        Largest disparity searched, ``Dmax``; disparities ``0 … Dmax`` are matched (§4.3,
-        default 96). Must be below ``width / 2`` so that every disparity has a valid column.
+        Largest disparity searched, ``Dmax``, in pixels; disparities ``0 … Dmax`` are matched
+        (§4.3, default 96). Must be below ``width / 2`` so that every disparity has a valid
+        column.
+    half_disparities : bool
+        Beyond the paper: match the odd separations of the left and right edges too, so that
+        disparities come in half pixels, ``0, ½, 1, … Dmax`` (default False, the paper's whole
+        pixels). Disparity maps, histogram bins, ``min_disparity``'s bin and the peak are then
+        in *steps* of half a pixel (:attr:`steps_per_pixel`); docs/model.md §2 states the
+        rule.
     lanes : int
         Image rows matched in parallel per polarity: the paper's 8 gates each for positive and
         negative edges (§4.3, default 8). ``height`` must be a multiple of it.
@@ -75,7 +82,8 @@ class StereoConfig:
         A peak of the windowed histogram must hold more than this many pixels to be an object
         (§4.1, figure 2).
     min_disparity : int
-        Smallest disparity the peak search considers; below it objects are "beyond range".
+        Smallest disparity, in pixels, the peak search considers; below it objects are
+        "beyond range".
     roi : tuple of 4 int, or None
         Region of interest ``(x0, y0, x1, y1)``, half-open, of the pixels the histogram counts;
         ``None`` counts the whole frame.
@@ -100,6 +108,7 @@ class StereoConfig:
     width: int = 256
     height: int = 256
     max_disparity: int = 96
+    half_disparities: bool = False
     lanes: int = 8
     parallel_disparities: int = 1
     overlap_frames: bool = False
@@ -122,8 +131,9 @@ class StereoConfig:
         _check_int("max_disparity", self.max_disparity, 0, 255)
         _check_int("lanes", self.lanes, 1, 64)
         _check_int("parallel_disparities", self.parallel_disparities, 1, 256)
-        if not isinstance(self.overlap_frames, bool):
-            raise TypeError(f"overlap_frames must be True or False, not {self.overlap_frames!r}")
+        for name in ("half_disparities", "overlap_frames"):
+            if not isinstance(getattr(self, name), bool):
+                raise TypeError(f"{name} must be True or False, not {getattr(self, name)!r}")
         _check_int("max_camera_skew", self.max_camera_skew, 0, 65535)
         _check_int("gradient_threshold", self.gradient_threshold, 0, 62)
         _check_int("dark_level", self.dark_level, 1, 127)
@@ -145,9 +155,9 @@ class StereoConfig:
             raise ValueError(
                 f"height must be a multiple of lanes "
                 f"(got height {self.height}, lanes {self.lanes})")
-        if self.parallel_disparities > self.max_disparity + 1:
+        if self.parallel_disparities > self.disparities:
             raise ValueError(
-                f"parallel_disparities must not exceed the {self.max_disparity + 1} disparities "
+                f"parallel_disparities must not exceed the {self.disparities} disparities "
                 f"searched (got {self.parallel_disparities})")
         if self.min_disparity > self.max_disparity:
             raise ValueError(
@@ -168,9 +178,28 @@ class StereoConfig:
     # --- derived quantities -------------------------------------------------------------------
 
     @property
+    def steps_per_pixel(self):
+        """Disparity steps per pixel: 2 with ``half_disparities``, else 1."""
+        return 2 if self.half_disparities else 1
+
+    @property
+    def max_step(self):
+        """The largest disparity step searched, ``Dmax`` in steps."""
+        return self.max_disparity * self.steps_per_pixel
+
+    @property
+    def min_step(self):
+        """``min_disparity`` in steps: the smallest bin the peak search considers."""
+        return self.min_disparity * self.steps_per_pixel
+
+    @property
     def disparities(self):
-        """Number of disparities searched, ``Dmax + 1``."""
-        return self.max_disparity + 1
+        """Number of disparity steps searched (histogram bins), ``max_step + 1``."""
+        return self.max_step + 1
+
+    def disparity_px(self, step):
+        """A disparity step in pixels: ``step`` itself, or ``step / 2`` with half disparities."""
+        return step / 2 if self.half_disparities else step
 
     @property
     def roi_box(self):
@@ -182,9 +211,10 @@ class StereoConfig:
         """``f · B`` in metres·pixels: the distance of an object at disparity 1."""
         return self.focal_px * self.baseline_m
 
-    def distance_m(self, disparity):
-        """Distance in metres for a disparity, ``None`` for disparity 0 ("beyond range")."""
-        return None if disparity <= 0 else self.distance_scale_m / disparity
+    def distance_m(self, step):
+        """Distance in metres for a disparity step (:meth:`disparity_px`), ``None`` for 0
+        ("beyond range")."""
+        return None if step <= 0 else self.distance_scale_m / self.disparity_px(step)
 
     # --- conversions ------------------------------------------------------------------------
 
@@ -216,4 +246,13 @@ def require_config(config):
     """What a component taking a configuration checks first (``TypeError`` if it is not one)."""
     if not isinstance(config, StereoConfig):
         raise TypeError(f"Configuration must be a StereoConfig, not {config!r}")
+    return config
+
+
+def require_whole_pixels(config, unit):
+    """What a unit that takes only the paper's whole-pixel disparities checks (``ValueError``
+    with ``half_disparities``)."""
+    if config.half_disparities:
+        raise ValueError(f"{unit} takes whole-pixel disparities only; half_disparities is not "
+                         "supported there yet")
     return config

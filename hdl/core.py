@@ -23,7 +23,7 @@ def latest_layout(config):
     """:attr:`StereoCore.latest`: the last good distance and how many frames old it is."""
     return data.StructLayout({
         "valid": 1,
-        "nearest_disparity": range(config.max_disparity + 1),
+        "nearest_disparity": range(config.disparities),
         "distance_cm": result_layout(config)["distance_cm"].shape,
         "frame": FRAME_BITS,
         "age": FRAME_BITS,

@@ -8,8 +8,8 @@ from .config import require_config
 from .memories import NO_COLLISIONS, read_value
 from .raster import EDGE_LAYOUT, input_layout, raster_signature
 
-__all__ = ["Matcher", "match_layout", "column_disparities", "matching_cycles_per_group",
-           "group_schedule", "cycles_per_frame"]
+__all__ = ["Matcher", "match_layout", "column_top_step", "column_disparities",
+           "matching_cycles_per_group", "group_schedule", "cycles_per_frame"]
 
 #: Frame numbers wrap at this many bits.
 FRAME_BITS = 8
@@ -26,19 +26,29 @@ CAMERA_FLAGS = data.StructLayout({"left": 1, "center": 1, "right": 1})
 def match_layout(config):
     """Payload of the D / V / M map stream: ``disparity``, ``match`` (V), ``multi`` (M), ``first``.
 
-    ``disparity`` is meaningful where ``match`` is set (the model writes −1 elsewhere).
+    ``disparity`` (a disparity step, see :attr:`StereoConfig.steps_per_pixel`) is meaningful
+    where ``match`` is set (the model writes −1 elsewhere).
     """
     return data.StructLayout({
-        "disparity": range(config.max_disparity + 1),
+        "disparity": range(config.disparities),
         "match": 1,
         "multi": 1,
         "first": 1,
     })
 
 
+def column_top_step(config, x):
+    """The largest disparity step column ``x`` is matched at: the largest ``s <= max_step``
+    whose offsets (``model.side_offsets``: ``a = ⌊s/k⌋``, ``b = ⌈s/k⌉`` for ``k`` steps per
+    pixel) keep ``x − a`` and ``x + b`` in the row: ``min(k·x + k − 1, k·(W−1−x), max_step)``,
+    ``min(x, W−1−x, Dmax)`` in the paper's rule."""
+    k = config.steps_per_pixel
+    return min(k * x + k - 1, k * (config.width - 1 - x), config.max_step)
+
+
 def column_disparities(config, x):
-    """How many disparities column ``x`` is matched at: ``d = 0 … min(x, W−1−x, Dmax)``."""
-    return min(x, config.width - 1 - x, config.max_disparity) + 1
+    """How many disparity steps column ``x`` is matched at: ``0 … column_top_step(x)``."""
+    return column_top_step(config, x) + 1
 
 
 def matching_cycles_per_group(config):
@@ -320,6 +330,10 @@ class Matcher(wiring.Component):
     end (the missing rows are whatever an older frame left) and leaves ``o`` whole, with
     ``fault`` high, so that the map stream always holds whole frames.
 
+    With ``half_disparities`` the disparities are steps of half a pixel, ``2 · Dmax + 1`` of
+    them: step ``s`` reads ``R(x − ⌊s/2⌋)`` and ``L(x + ⌈s/2⌉)``; the schedule, the gates and
+    the registers are the same, over twice as many steps.
+
     Each of the ``P`` disparities of a cycle reads the left and the right store through a port
     of its own, and a block RAM has two: synthesis replicates those two stores ``P`` times (at
     256 × 256, 8 ECP5 block RAMs per copy).
@@ -330,7 +344,7 @@ class Matcher(wiring.Component):
     ``parallel_disparities`` (``P``) of them per cycle. The descending order makes a pixel's
     first hit its final ``D``. Cycles of matching per group::
 
-        S = Σ_x ceil(n(x) / P),   n(x) = min(x, W−1−x, Dmax) + 1
+        S = Σ_x ceil(n(x) / P),   n(x) = min(x, W−1−x, Dmax) + 1     (column_disparities)
 
     which for ``P = 1`` is ``Σ_d (W − 2d)``; per frame ``(H / lanes) · S``: 496 640 for the
     paper's 256 × 256, Dmax 96, 8 lanes (:attr:`matching_cycles_per_frame`). A group's results
@@ -342,7 +356,7 @@ class Matcher(wiring.Component):
     Parameters
     ----------
     config : StereoConfig
-        Size, ``max_disparity``, ``lanes``, ``parallel_disparities``.
+        Size, ``max_disparity``, ``half_disparities``, ``lanes``, ``parallel_disparities``.
 
     Members
     -------
@@ -439,13 +453,14 @@ class Matcher(wiring.Component):
     def memory_bits(self):
         """Bits of memory: three frame stores and two result banks."""
         c = self._config
-        bits = c.max_disparity.bit_length() + 2
+        bits = c.max_step.bit_length() + 2
         return 3 * 2 * c.width * c.height + 2 * c.width * c.lanes * bits
 
     def elaborate(self, platform):
         m = Module()
         c = self._config
-        width, lanes, p, dmax = c.width, c.lanes, c.parallel_disparities, c.max_disparity
+        width, lanes, p, top_step = c.width, c.lanes, c.parallel_disparities, c.max_step
+        spp = c.steps_per_pixel        # disparity steps per pixel
         groups = self.groups
         layout = match_layout(c)
         d_shape = layout["disparity"].shape
@@ -671,12 +686,26 @@ class Matcher(wiring.Component):
         x = Signal(range(width))
         top = Signal(d_shape)          # the largest disparity of this cycle's block
         column_top = Signal(d_shape)   # top of the column's first block: n(x) − 1
-        # n(x + 1) − 1 = min(x + 1, W − 2 − x, Dmax), with x compared to constants only (the
-        # next column may start in the very next cycle).
+        # n(x + 1) − 1 = min(near, far, max_step) (column_top_step of x + 1), with
+        # near = spp·x + 2·spp − 1 and far = spp·(W − 2 − x), x compared to constants only (the
+        # next column may start in the very next cycle): near <= far up to column `middle`,
+        # near <= max_step up to `near_end`, far <= max_step from `far_start` ((W − 3) // 2,
+        # Dmax − 1 and W − 2 − Dmax in the paper's rule).
+        def near_of(col):
+            return spp * col + 2 * spp - 1
+
+        def far_of(col):
+            return spp * (width - 2 - col)
+
+        middle = max((col for col in range(width) if near_of(col) <= far_of(col)), default=-1)
+        near_end = max((col for col in range(width) if near_of(col) <= top_step), default=-1)
+        far_start = min((col for col in range(width) if far_of(col) <= top_step),
+                        default=width)
         next_top = Signal(d_shape)
-        m.d.comb += next_top.eq(Mux(x <= (width - 3) // 2,
-                                    Mux(x <= dmax - 1, x + 1, dmax),
-                                    Mux(x >= width - 2 - dmax, width - 2 - x, dmax)))
+        m.d.comb += next_top.eq(Mux(x <= middle,
+                                    Mux(x <= near_end, spp * x + (2 * spp - 1), top_step),
+                                    Mux(x >= far_start, spp * (width - 2) - spp * x, top_step)))
+        first_top = column_top_step(c, 0)     # the first column of every group
 
         bank = group[0]
         go = Signal()
@@ -688,8 +717,13 @@ class Matcher(wiring.Component):
         reads_r = stores["right"].reads
         reads_l = stores["left"].reads
         read_c = stores["center"].reads[0]
-        disparities = [Signal(range(-p, dmax + 1), name=f"d_{k}") for k in range(p)]
-        m.d.comb += [d.eq(Cat(top, 0).as_signed() - k) for k, d in enumerate(disparities)]
+        disparities = [Signal(range(-p, top_step + 1), name=f"d_{j}") for j in range(p)]
+        m.d.comb += [d.eq(Cat(top, 0).as_signed() - j) for j, d in enumerate(disparities)]
+        # The offsets of each step (model.side_offsets): R(x − a), L(x + b).
+        if spp == 1:
+            offsets = [(d, d) for d in disparities]
+        else:
+            offsets = [(d >> 1, d - (d >> 1)) for d in disparities]
 
         # A block of P disparities as it moves through the stages.
         block_layout = data.StructLayout({
@@ -716,8 +750,8 @@ class Matcher(wiring.Component):
                 a_block.x.eq(x),
                 a_block.bank.eq(bank),
                 *[a_block.d[k].eq(d) for k, d in enumerate(disparities)],
-                *[ar.eq(base + x - d) for ar, d in zip(a_right, disparities)],   # R(x − d)
-                *[al.eq(base + x + d) for al, d in zip(a_left, disparities)],    # L(x + d)
+                *[ar.eq(base + x - a) for ar, (a, _) in zip(a_right, offsets)],   # R(x − a)
+                *[al.eq(base + x + b) for al, (_, b) in zip(a_left, offsets)],    # L(x + b)
                 a_centre.eq(base + x),
             ]
         for k in range(p):
@@ -734,14 +768,15 @@ class Matcher(wiring.Component):
             with m.If(top < p):          # the column's last block
                 with m.If(x == width - 1):
                     m.d.sync += [x.eq(0), base.eq(base + width), group.eq(group + 1)]
-                    # The first column of every group matches d = 0 only.
-                    m.d.sync += [top.eq(0), column_top.eq(0)]
+                    # The first column of every group matches d = 0 only (and ½).
+                    m.d.sync += [top.eq(first_top), column_top.eq(first_top)]
                 with m.Else():
                     m.d.sync += [x.eq(x + 1), top.eq(next_top), column_top.eq(next_top)]
             with m.Else():
                 m.d.sync += top.eq(top - p)
         with m.If(start):
-            m.d.sync += [group.eq(0), base.eq(0), x.eq(0), top.eq(0), column_top.eq(0)]
+            m.d.sync += [group.eq(0), base.eq(0), x.eq(0), top.eq(first_top),
+                         column_top.eq(first_top)]
         at_end = Signal()              # this cycle's block is the frame's last
         m.d.comb += at_end.eq((top < p) & (x == width - 1) & (group == groups - 1))
         m.d.sync += [ended.eq(go & at_end), was_running.eq(start | running)]

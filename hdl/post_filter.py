@@ -12,9 +12,10 @@ __all__ = ["PostFilter", "result_layout", "histogram_layout", "max_cycles_to_don
 
 
 def result_layout(config):
-    """The post filter's result: nearest disparity, found flag, peak count, distance in cm."""
+    """The post filter's result: nearest disparity (a step), found flag, peak count, distance
+    in cm."""
     return data.StructLayout({
-        "nearest_disparity": range(config.max_disparity + 1),
+        "nearest_disparity": range(config.disparities),
         "found": 1,
         "peak_count": range(config.width * config.height + 1),
         "distance_cm": DISTANCE_BITS,
@@ -32,7 +33,7 @@ def max_cycles_to_done(config):
     # scan, a scan of Dmax − d* + w + 4 cycles (two of them the pipeline's), a locate of
     # d* + w − min_disparity + 2 (one of them the read's), the table lookup, the `done`
     # register. Finding nothing takes w + 2 cycles less.
-    return config.max_disparity - config.min_disparity + 2 * config.histogram_window + 11
+    return config.max_step - config.min_step + 2 * config.histogram_window + 11
 
 
 class PostFilter(wiring.Component):
@@ -42,6 +43,9 @@ class PostFilter(wiring.Component):
     While the map streams in, matched pixels inside the region of interest and the lateral gate
     are counted into ``H[d]`` (a memory of ``Dmax + 1`` counters, read and written in the same
     cycle). After the frame's last pixel:
+
+    (With ``half_disparities`` every ``d`` here is a disparity step and ``Dmax`` and
+    ``min_disparity`` are counted in steps: ``2 · Dmax + 1`` bins.)
 
     1. *scan*, one disparity per cycle from ``Dmax`` down: a running sum gives ``Hw[d]``, and a
        window of three keys ``(Hw, H)`` tests the peak rule at ``d + 1``; the first ``d*`` that
@@ -55,7 +59,8 @@ class PostFilter(wiring.Component):
     After reset the bins are cleared first, in case a reset came while a frame was being
     counted: ``clearing`` is high for ``Dmax + 1`` cycles, and no pixel may arrive meanwhile
     (in the stereo core none can: a map's first pixel leaves the matcher a row group and the
-    feature extractors' latency, more than ``Dmax + 1 < W / 2`` cycles, after a frame starts).
+    feature extractors' latency, more than the ``Dmax + 1 < W / 2`` bins, or the
+    ``2 · Dmax + 1 < W`` steps, after a frame starts).
 
     ``busy`` is high from the frame's last pixel to the end of the read-out; a frame must not
     start arriving before it falls (the stereo core holds the matcher meanwhile).
@@ -106,13 +111,14 @@ class PostFilter(wiring.Component):
     @property
     def readout_cycles(self):
         """Cycles of the histogram read-out after ``done``."""
-        return self._config.max_disparity + 1
+        return self._config.disparities
 
     def elaborate(self, platform):
         m = Module()
         c = self._config
         width, height = c.width, c.height
-        dmax, dmin, w = c.max_disparity, c.min_disparity, c.histogram_window
+        # Bins are disparity steps: Dmax and min_disparity in steps (StereoConfig.max_step).
+        dmax, dmin, w = c.max_step, c.min_step, c.histogram_window
         count_shape = range(width * height + 1)
         x0, y0, x1, y1 = c.roi_box
 

@@ -4,7 +4,7 @@ from amaranth.hdl import Array, Module, Mux, Signal
 from amaranth.lib import data, memory, stream, wiring
 from amaranth.lib.wiring import In, Out
 
-from .config import require_config
+from .config import require_config, require_whole_pixels
 from .matcher import FRAME_BITS
 from .post_filter import result_layout
 from .tables import DISTANCE_BITS
@@ -81,7 +81,7 @@ class ResultLine(wiring.Component):
     """
 
     def __init__(self, config):
-        self._config = require_config(config)
+        self._config = require_whole_pixels(require_config(config), "the result line")
         super().__init__({
             "result": In(result_layout(config)),
             "done": In(1),

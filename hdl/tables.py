@@ -95,28 +95,31 @@ def sobel_table(config):
 
 
 def distance_table(config):
-    """Distance in centimetres for every disparity ``0 … Dmax``, rounded to the nearest cm.
+    """Distance in centimetres for every disparity step ``0 … max_step``, rounded to the
+    nearest cm.
 
-    ``round(100 · f · B / d)``, saturated to 16 bits; disparity 0 ("beyond range") holds 0.
+    ``round(100 · f · B / d)`` with ``d = step / steps_per_pixel`` pixels, saturated to 16 bits;
+    step 0 ("beyond range") holds 0.
     """
-    d = np.arange(config.disparities, dtype=np.float64)
+    step = np.arange(config.disparities, dtype=np.float64)
+    scale = 100.0 * config.distance_scale_m * config.steps_per_pixel
     with np.errstate(divide="ignore"):
-        cm = np.where(d > 0, np.floor(100.0 * config.distance_scale_m / np.maximum(d, 1) + 0.5),
-                      0)
+        cm = np.where(step > 0, np.floor(scale / np.maximum(step, 1) + 0.5), 0)
     return np.minimum(cm, (1 << DISTANCE_BITS) - 1).astype(np.int64)
 
 
 def lateral_limit_table(config):
-    """Lateral gate per disparity: the largest ``|2x − (W − 1)|`` a counted pixel may have.
+    """Lateral gate per disparity step: the largest ``|2x − (W − 1)|`` a counted pixel may have.
 
     A pixel at column ``x`` with disparity ``d`` lies ``X = (x − cx) · B / d`` beside the axis,
-    ``cx = (W − 1) / 2``; ``|X| <= lane_half_width_m`` is ``|2x − (W − 1)| <= 2 · L · d / B``.
-    Doubling keeps ``cx`` an integer; the bound is floored, so the table is exact integers for
-    the model and the gateware alike. Without a gate (``lane_half_width_m`` None) every entry
-    admits the whole row.
+    ``cx = (W − 1) / 2``; ``|X| <= lane_half_width_m`` is ``|2x − (W − 1)| <= 2 · L · d / B``,
+    ``d = step / steps_per_pixel``. Doubling keeps ``cx`` an integer; the bound is floored, so
+    the table is exact integers for the model and the gateware alike. Without a gate
+    (``lane_half_width_m`` None) every entry admits the whole row.
     """
-    d = np.arange(config.disparities, dtype=np.float64)
+    step = np.arange(config.disparities, dtype=np.float64)
     if config.lane_half_width_m is None:
         return np.full(config.disparities, 2 * config.width, dtype=np.int64)
-    limit = np.floor(2.0 * config.lane_half_width_m * d / config.baseline_m + 1e-9)
+    limit = np.floor(2.0 * config.lane_half_width_m * step
+                     / (config.baseline_m * config.steps_per_pixel) + 1e-9)
     return np.minimum(limit, 2 * config.width).astype(np.int64)

@@ -61,7 +61,7 @@ from amaranth.hdl import Cat, Module, Mux, Signal, signed
 from amaranth.lib import data, memory, stream, wiring
 from amaranth.lib.wiring import In, Out
 
-from .config import require_config
+from .config import require_config, require_whole_pixels
 from .tables import DISTANCE_BITS
 
 __all__ = ["TrackerParams", "GapTracker", "tracker_tables", "tracker_input_layout",
@@ -167,6 +167,7 @@ def tracker_tables(config, params):
     ``n`` and ``start_beta`` by ``[n, Δ − 1]`` (``n`` in ``0 … 15``; rows 0 and 1 unused and
     zero), ``gate`` by ``d`` (cm, saturated to 16 bits; 0 at ``d = 0``) and ``fps_q8``.
     """
+    require_whole_pixels(config, "the gap tracker")
     check_fixed_params(params)
     scale = config.distance_scale_m
     deltas = params.max_age + 1

@@ -30,7 +30,10 @@ def board_design(config, *, source="test", distance_m=TEST_DISTANCE_M):
     if source not in SOURCES:
         raise InputError(f"unknown source {source!r} (choose from {', '.join(SOURCES)})")
     images = stored_triplet(config, distance_m) if source == "test" else None
-    board = BoardTop(config, test_images=images, baud_divisor=round(CLOCK_HZ / BAUD))
+    try:
+        board = BoardTop(config, test_images=images, baud_divisor=round(CLOCK_HZ / BAUD))
+    except ValueError as exc:          # a configuration the board top cannot take
+        raise InputError(str(exc)) from None
     return ULX3SPlatform(), ULX3STop(board), images
 
 
@@ -52,13 +55,13 @@ def build_bitstream(config, out_dir, *, board="ulx3s", source="test",
     if board not in BOARDS:
         raise InputError(f"unknown board {board!r} (choose from {', '.join(BOARDS)})")
     say = reporter("build", quiet)
+    say(f"elaborating the {config.width}x{config.height} board top ({source} source)")
+    platform, top, images = board_design(config, source=source, distance_m=distance_m)
     tools = fpga_tools(say, "yosys", "nextpnr-ecp5", "ecppack")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     for stale in (out / f"{NAME}.bit", out / "build.json"):
         stale.unlink(missing_ok=True)
-    say(f"elaborating the {config.width}x{config.height} board top ({source} source)")
-    platform, top, images = board_design(config, source=source, distance_m=distance_m)
     platform.build(top, name=NAME, do_build=False).extract(out)
     start = time.monotonic()
     mapper = synth_ecp5(say, tools["yosys"], out, f"{NAME}.il", NAME, f"{NAME}.json")

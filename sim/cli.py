@@ -12,7 +12,7 @@ import sys
 from dataclasses import fields
 from pathlib import Path
 
-from ..hdl.config import StereoConfig
+from ..hdl.config import StereoConfig, require_whole_pixels
 from . import api, backends
 from .result import InputError, staged_folder, write_atomically
 
@@ -21,7 +21,8 @@ __all__ = ["main", "build_parser"]
 _FIELD_HELP = {
     "width": "frame width in pixels",
     "height": "frame height in pixels",
-    "max_disparity": "largest disparity searched, Dmax",
+    "max_disparity": "largest disparity searched, Dmax, in pixels",
+    "half_disparities": "match odd edge separations too: disparities in half pixels (yes or no)",
     "lanes": "rows matched in parallel per polarity (the paper: 8)",
     "parallel_disparities": "disparities matched in parallel",
     "overlap_frames": "take the next frame while the last is matched (yes or no)",
@@ -30,9 +31,9 @@ _FIELD_HELP = {
     "dark_level": "7-bit column-sum level below which Sobel replaces Sobel-Ratio",
     "ratio_scale": "gradient PROM scale: ratio_scale * (max/min - 1)",
     "segment_min_pixels": "edge pixels needed in a 5-pixel vertical segment (1 = filter off)",
-    "histogram_window": "half-width w of the histogram window",
+    "histogram_window": "half-width w of the histogram window, in disparity steps",
     "histogram_threshold": "pixels a windowed-histogram peak must exceed",
-    "min_disparity": "smallest disparity the peak search considers",
+    "min_disparity": "smallest disparity, in pixels, the peak search considers",
     "roi": "histogram region of interest X0,Y0,X1,Y1 (half-open) or 'none'",
     "lane_half_width_m": "lateral gate of the histogram in metres, or 'none'",
     "baseline_m": "camera baseline in metres",
@@ -102,6 +103,14 @@ def _add_config_flags(parser):
 
 def _config_overrides(args):
     return {k[len("config_"):]: v for k, v in vars(args).items() if k.startswith("config_")}
+
+
+def _whole_pixels(config, what):
+    """``require_whole_pixels`` as a one-line error."""
+    try:
+        return require_whole_pixels(config, what)
+    except ValueError as exc:
+        raise InputError(str(exc)) from None
 
 
 def _make_config(args, **base):
@@ -193,7 +202,7 @@ def _check_out_dir(path, flag="--out"):
 def _describe(result):
     if not result.found:
         return "nothing found"
-    return (f"d = {result.nearest_disparity} px -> {result.distance_m:.2f} m "
+    return (f"d = {result.nearest_disparity_px:g} px -> {result.distance_m:.2f} m "
             f"(peak of {result.peak_count} pixels)")
 
 
@@ -374,6 +383,8 @@ def cmd_track(args):
         for triplet in sequence.triplets(notes=api._note):
             if config is None:
                 config = api.config_for(triplet[1], **{**base, **_config_overrides(args)})
+                if args.filter == "fixed":
+                    _whole_pixels(config, "--filter fixed (the gap tracker)")
             yield api.run(config, *triplet, backend=args.backend, **options)
             bar.update()
 

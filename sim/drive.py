@@ -568,7 +568,7 @@ def run_core(config, triplets, *, gaps=0.0, stalls=0.0, seed=0, wait_ready=True,
             "disparity": disparity,
             "multi": multi,
             "histogram": (np.array(histograms[k], dtype=np.int64)
-                          if len(histograms[k]) == config.max_disparity + 1 else None),
+                          if len(histograms[k]) == config.disparities else None),
             "result": {name: value for name, value in results[k].items()
                        if name not in ("fault", "latest")},
             "fault": results[k]["fault"],
@@ -690,7 +690,7 @@ def run_post_filter(config, disparities):
             if valid:
                 histogram = [] if payload.first else histogram
                 histogram.append(int(payload.count))
-                if len(histogram) == config.max_disparity + 1:
+                if len(histogram) == config.disparities:
                     out[-1][1] = np.array(histogram, dtype=np.int64)
 
     async def finisher(ctx):

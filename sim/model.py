@@ -146,18 +146,32 @@ def widen(edges):
     return _dilate_row(edges.astype(bool))
 
 
+def side_offsets(step, config):
+    """``(a, b)``: disparity step ``step`` matches ``R(x − a)``, ``C'(x)`` and ``L(x + b)``.
+
+    The paper's rule (§4.3): ``a = b = d``, the left and right edges ``2d`` apart. With
+    ``half_disparities`` step ``s`` is ``s / 2`` pixels: an even step is the paper's
+    ``d = s / 2``, an odd one ``d + ½`` with ``a = d`` and ``b = d + 1``, edges ``2d + 1`` apart
+    (docs/model.md §2).
+    """
+    if not config.half_disparities:
+        return step, step
+    return step // 2, step - step // 2
+
+
 def match(right, center, left, config):
-    """Dual matching with three-input AND gates (§4.3), for ``d = 0 … Dmax``.
+    """Dual matching with three-input AND gates (§4.3), for every disparity step.
 
     ``right``, ``center`` and ``left`` are ``(positive, negative)`` pairs of segment maps. For
-    every disparity ``d`` and column ``d ≤ x ≤ W−1−d``::
+    every step ``s = 0 … max_step`` with offsets ``(a, b)`` (:func:`side_offsets`; ``a = b = d``
+    in the paper's rule) and column ``a ≤ x ≤ W−1−b``::
 
-        hit_d(y, x) = OR over polarity of  R(y, x−d) & C'(y, x) & L(y, x+d)
+        hit_s(y, x) = OR over polarity of  R(y, x−a) & C'(y, x) & L(y, x+b)
 
-    Returns ``(disparity, multi)``: ``disparity`` (int16) is the **largest** ``d`` that hit
+    Returns ``(disparity, multi)``: ``disparity`` (int16) is the **largest** step that hit
     ("pixels which have matches at multiple disparity values are calibrated at the nearest
     distance values based on safety considerations"), :data:`NO_MATCH` where none did;
-    ``multi`` (bool) flags pixels where more than one ``d`` hit (the M map). Neither depends on
+    ``multi`` (bool) flags pixels where more than one step hit (the M map). Neither depends on
     the order in which disparities are visited.
     """
     # Pack the two polarities into bits 0 and 1 so that one AND serves both (a hit is any bit).
@@ -170,12 +184,14 @@ def match(right, center, left, config):
     h, w = c.shape
     best = np.full((h, w), NO_MATCH, dtype=np.int16)
     hits = np.zeros((h, w), dtype=np.uint16)
-    for d in range(config.max_disparity + 1):
-        cols = slice(d, w - d)
-        hit = (r[:, :w - 2 * d] & c[:, cols] & l[:, 2 * d:]) != 0
+    for step in range(config.disparities):
+        a, b = side_offsets(step, config)
+        cols = slice(a, w - b)
+        hit = (r[:, :w - a - b] & c[:, cols] & l[:, a + b:]) != 0
         hits[:, cols] += hit
-        # Ascending d: a later hit is a larger disparity, so it overwrites (§4.3: keep nearest).
-        np.copyto(best[:, cols], np.int16(d), where=hit)
+        # Ascending steps: a later hit is a larger disparity, so it overwrites (§4.3: keep
+        # nearest).
+        np.copyto(best[:, cols], np.int16(step), where=hit)
     multi = hits > 1
     return best, multi
 
@@ -183,7 +199,7 @@ def match(right, center, left, config):
 # --- §4.1 post filtering -------------------------------------------------------------------------
 
 def histogram(disparity, config):
-    """``H[d]``: matched pixels of disparity ``d`` inside the region of interest (§4.1).
+    """``H[d]``: matched pixels of disparity step ``d`` inside the region of interest (§4.1).
 
     A pixel counts if it has a match, lies inside ``config.roi`` and passes the lateral gate
     (:func:`~trinocular.hdl.tables.lateral_limit_table`): ``|2x − (W−1)| <= limit[d]``.
@@ -229,12 +245,15 @@ def nearest_peak(hist, windowed, config):
 
     1. *Detection.* Each bin is ranked by the pair ``key(d) = (Hw[d], H[d])``, compared
        lexicographically (the windowed count first, the bin's own count to break its ties).
-       Scanning ``d`` from ``Dmax`` down to ``min_disparity``, the first ``d*`` with
-       ``Hw[d*] > histogram_threshold``, ``key(d*) > key(d*+1)`` and ``key(d*) >= key(d*−1)``
-       is the nearest peak; bins outside ``0 … Dmax`` have key ``(0, 0)``. Remaining ties go to
-       the nearest bin, the safe side.
+       Scanning ``d`` from ``Dmax`` down to ``min_disparity`` (in steps: ``max_step`` down to
+       ``min_step``), the first ``d*`` with ``Hw[d*] > histogram_threshold``,
+       ``key(d*) > key(d*+1)`` and ``key(d*) >= key(d*−1)`` is the nearest peak; bins outside
+       ``0 … Dmax`` have key ``(0, 0)``. Remaining ties go to the nearest bin, the safe side.
     2. *Location.* The reported disparity is the bin of the largest ``H`` inside the peak's
        window ``d*−w … d*+w`` (within ``min_disparity … Dmax``), ties to the nearest bin.
+
+    Bins, ``w`` and the reported disparity are disparity steps (whole pixels in the paper's
+    rule, half pixels with ``half_disparities``).
 
     Why step 2: ``Hw`` is a sum, so its maximum leans towards whichever side of the object holds
     more stray matches (``H = 9, 17, 164`` at ``d = 17, 18, 19`` puts the largest ``Hw`` at 18),
@@ -248,11 +267,10 @@ def nearest_peak(hist, windowed, config):
     key = list(zip(np.concatenate([[0], hw, [0]]).tolist(),
                    np.concatenate([[0], hist, [0]]).tolist()))
     w = config.histogram_window
-    for d in range(config.max_disparity, config.min_disparity - 1, -1):
+    for d in range(config.max_step, config.min_step - 1, -1):
         here = key[d + 1]
         if here[0] > config.histogram_threshold and here > key[d + 2] and here >= key[d]:
-            window = range(min(d + w, config.max_disparity),
-                           max(d - w, config.min_disparity) - 1, -1)
+            window = range(min(d + w, config.max_step), max(d - w, config.min_step) - 1, -1)
             best = max(window, key=lambda k: hist[k])  # first of equals: the nearest
             return PeakResult(best, True, here[0])
     return PeakResult(0, False, 0)

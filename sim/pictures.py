@@ -53,6 +53,10 @@ def edges_picture(center_image, maps, path):
     cv2.imwrite(str(path), np.vstack(tiles))
 
 
+def _steps_note(config):
+    return ", in half-pixel steps" if config.half_disparities else ""
+
+
 def disparity_picture(center_image, disparity, config, path, title=None):
     """The centre image in gray with every matched pixel coloured by its disparity."""
     plt = _pyplot()
@@ -62,7 +66,8 @@ def disparity_picture(center_image, disparity, config, path, title=None):
     # Matches are thin edge pixels: grow them for the eye only (the .npy map is untouched).
     grown = cv2.dilate(np.where(disparity >= 0, disparity + 1, 0).astype(np.uint16),
                        np.ones((1, 2), np.uint8))
-    matched = np.ma.masked_equal(grown.astype(float) - 1, -1)
+    # Steps shown in pixels (half pixels with half_disparities).
+    matched = np.ma.masked_equal(grown.astype(float) - 1, -1) / config.steps_per_pixel
     im = ax.imshow(matched, cmap="turbo", vmin=0, vmax=config.max_disparity,
                    interpolation="nearest")
     x0, y0, x1, y1 = config.roi_box
@@ -72,7 +77,7 @@ def disparity_picture(center_image, disparity, config, path, title=None):
     ax.set_title(title or "disparity of matched edge pixels", fontsize=10)
     ax.set_axis_off()
     bar = fig.colorbar(im, ax=ax, fraction=0.046, pad=0.02)
-    bar.set_label("disparity d [px]   (Z = f·B/d)")
+    bar.set_label(f"disparity d [px]{_steps_note(config)}   (Z = f·B/d)")
     fig.savefig(path, bbox_inches="tight")
     plt.close(fig)
 
@@ -80,23 +85,24 @@ def disparity_picture(center_image, disparity, config, path, title=None):
 def histogram_picture(histogram, windowed, config, peak_disparity, found, path, title=None):
     """Distance histogram H, windowed histogram Hw, the threshold and the chosen peak (§4.1)."""
     plt = _pyplot()
-    d = np.arange(len(histogram))
+    step = 1 / config.steps_per_pixel               # bins are disparity steps, shown in px
+    d = np.arange(len(histogram)) * step
     fig, ax = plt.subplots(figsize=(8, 3.6), dpi=100)
-    ax.bar(d, histogram, width=0.9, color="#8aa9c9", label="H[d] matched pixels")
+    ax.bar(d, histogram, width=0.9 * step, color="#8aa9c9", label="H[d] matched pixels")
     ax.plot(d, windowed, color="#1f3b73", linewidth=1.5,
             label=f"Hw[d], window ±{config.histogram_window}")
     ax.axhline(config.histogram_threshold, color="#c0392b", linestyle="--", linewidth=1,
                label=f"threshold {config.histogram_threshold}")
     if config.min_disparity > 0:
-        ax.axvspan(-0.5, config.min_disparity - 0.5, color="#dddddd", alpha=0.6,
+        ax.axvspan(-0.5 * step, config.min_disparity - 0.5 * step, color="#dddddd", alpha=0.6,
                    label="beyond range")
     if found:
-        ax.plot([peak_disparity], [windowed[peak_disparity]], "v", color="#c0392b",
+        ax.plot([peak_disparity * step], [windowed[peak_disparity]], "v", color="#c0392b",
                 markersize=10,
-                label=f"nearest peak d={peak_disparity}: "
+                label=f"nearest peak d={config.disparity_px(peak_disparity):g} px: "
                       f"{config.distance_m(peak_disparity):.1f} m")
-    ax.set_xlim(-0.5, config.max_disparity + 0.5)
-    ax.set_xlabel("disparity d [px]   (larger d = nearer)")
+    ax.set_xlim(-0.5 * step, config.max_disparity + 0.5 * step)
+    ax.set_xlabel(f"disparity d [px]{_steps_note(config)}   (larger d = nearer)")
     ax.set_ylabel("pixels")
     ax.set_title(title or ("nearest object found" if found else "no object found"), fontsize=10)
     ax.legend(fontsize=8, loc="upper right")
@@ -108,8 +114,8 @@ def write_pictures(out_dir, center_image, result):
     """Write ``disparity.png``, ``edges.png`` and ``histogram.png`` for a `StereoResult`."""
     out = Path(out_dir)
     config = result.config
-    distance = (f"{result.distance_m:.1f} m (d={result.nearest_disparity})" if result.found
-                else "nothing found")
+    distance = (f"{result.distance_m:.1f} m (d={result.nearest_disparity_px:g} px)"
+                if result.found else "nothing found")
     disparity_picture(center_image, result.maps["disparity"], config, out / "disparity.png",
                       title=f"{result.backend}: nearest object {distance}")
     edges_picture(center_image, result.maps, out / "edges.png")

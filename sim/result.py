@@ -85,6 +85,8 @@ class StereoResult:
         Every map of :data:`MAP_DTYPES`, as numpy arrays of those dtypes.
     nearest_disparity, found, peak_count : int, bool, int
         The post filter's output (§4.1): nearest peak, whether there is one, its ``Hw`` value.
+        The peak is a disparity step, as the core outputs it: pixels in the paper's rule, half
+        pixels with ``half_disparities`` (:attr:`nearest_disparity_px`).
     distance_cm : int
         The distance-table value for the peak (0 when nothing is found).
     fault : bool
@@ -106,6 +108,11 @@ class StereoResult:
     extra: dict = field(default_factory=dict)
 
     @property
+    def nearest_disparity_px(self):
+        """The nearest peak in pixels (``x.5`` possible with ``half_disparities``)."""
+        return self.config.disparity_px(int(self.nearest_disparity))
+
+    @property
     def distance_m(self):
         """Distance of the nearest object in metres, ``f · B / d``; ``None`` if none found."""
         return self.config.distance_m(self.nearest_disparity) if self.found else None
@@ -121,7 +128,9 @@ class StereoResult:
     def to_json(self):
         """The ``result.json`` dictionary."""
         return {
-            "nearest_disparity": int(self.nearest_disparity),
+            "nearest_disparity": self.nearest_disparity_px,
+            "nearest_step": int(self.nearest_disparity),
+            "disparity_step": self.config.disparity_px(1),
             "distance_m": self.distance_m,
             "distance_cm": int(self.distance_cm),
             "found": bool(self.found),

@@ -53,7 +53,7 @@ def cycles_per_frame(config):
     """Clock cycles the core spends on one frame: from its first pixel to the end of the
     histogram read-out, for cameras without gaps (:attr:`StereoCore.map_cycles_per_frame`,
     the post filter's worst case to ``done``, and ``Dmax + 1`` cycles of read-out)."""
-    readout = config.max_disparity + 1           # PostFilter.readout_cycles
+    readout = config.disparities                 # PostFilter.readout_cycles
     return map_cycles_per_frame(config) + max_cycles_to_done(config) + readout
 
 
@@ -70,7 +70,7 @@ def frame_period_cycles(config):
         return cycles_per_frame(config)
     groups = config.height // config.lanes
     pace = groups * max(matching_cycles_per_group(config), config.lanes * config.width)
-    busy = max_cycles_to_done(config) + config.max_disparity + 1
+    busy = max_cycles_to_done(config) + config.disparities
     return max(pace, config.width * config.height + busy)
 
 

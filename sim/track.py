@@ -357,7 +357,7 @@ def follow(results, params=TrackerParams(), truth=None, fixed=False):
             estimate = tracker.estimate(result.nearest_disparity if found else None,
                                         result.distance_cm if found else None)
         else:
-            estimate = tracker.update(result.nearest_disparity if found else None)
+            estimate = tracker.update(result.nearest_disparity_px if found else None)
         rows.append(TrackRow(k, k / params.fps, estimate,
                              None if truth is None else truth(k), fault))
     return rows

@@ -229,7 +229,7 @@ def run(config, left, center, right, *, gaps=0.0, stalls=0.0, seed=0, max_cycles
     """
     binary, _ = build(config, quiet=quiet)
     pixels = config.width * config.height
-    bins = config.max_disparity + 1
+    bins = config.disparities
     if max_cycles is None:
         max_cycles = 20 * (pixels + map_cycles_per_frame(config)) + 10_000
     images = np.stack([np.asarray(i, dtype=np.uint8).ravel() for i in (left, center, right)])

@@ -102,6 +102,7 @@ def command(name, triplet, work, *extra):
     (["--roi", "0,0,9999,9999"], ["roi must satisfy 0 <= x0 < x1 <= width"]),
     (["--roi", "1,2,3"], ["argument --roi: expected X0,Y0,X1,Y1"]),
     (["--overlap-frames", "maybe"], ["argument --overlap-frames: not yes or no: 'maybe'"]),
+    (["--half-disparities", "maybe"], ["argument --half-disparities: not yes or no: 'maybe'"]),
     (["--no-such-flag"], ["unrecognized arguments: --no-such-flag"]),
 ])
 def test_bad_configuration(capsys, triplet, work, name, flags, fragments):
@@ -423,3 +424,15 @@ def test_a_verilator_build_without_a_compiler(capsys, monkeypatch, triplet, tmp_
     run = [arg if arg != "numpy" else "verilator" for arg in COMMANDS["run"](triplet, work / "o")]
     assert_fails(capsys, run, "g++ and make not found", "apt-get install g++ make",
                  "--backend numpy")
+
+
+@pytest.mark.parametrize("args", [
+    ["verilog", "--unit", "tracker"], ["verilog", "--unit", "board"],
+    ["synth", "--unit", "tracker"], ["build"],
+])
+def test_units_that_take_whole_pixels_refuse_half_disparities(capsys, work, args):
+    out = ["-o", work / "x.v"] if args[0] == "verilog" else (
+        ["--out", work / "b"] if args[0] == "build" else ["--json", work / "r.json"])
+    line = assert_fails(capsys, [*args, "--half-disparities", "yes", *out],
+                        "takes whole-pixel disparities only", progress=True)
+    assert ("gap tracker" if "tracker" in args else "board top") in line

@@ -30,6 +30,7 @@ def test_frozen():
     ("lanes", True, "lanes must be an integer from 1 to 64, not True"),
     ("parallel_disparities", 0, "parallel_disparities must be an integer from 1 to 256, not 0"),
     ("overlap_frames", 1, "overlap_frames must be True or False, not 1"),
+    ("half_disparities", "yes", "half_disparities must be True or False, not 'yes'"),
     ("gradient_threshold", 63, "gradient_threshold must be an integer from 0 to 62, not 63"),
     ("dark_level", 0, "dark_level must be an integer from 1 to 127, not 0"),
     ("ratio_scale", 0, "ratio_scale must be an integer from 1 to 1024, not 0"),
@@ -54,6 +55,8 @@ def test_type_and_range_checks(field, value, message):
     (dict(height=250), "height must be a multiple of lanes (got height 250, lanes 8)"),
     (dict(max_disparity=3, width=32, parallel_disparities=5),
      "parallel_disparities must not exceed the 4 disparities searched (got 5)"),
+    (dict(max_disparity=3, width=32, half_disparities=True, parallel_disparities=8),
+     "parallel_disparities must not exceed the 7 disparities searched (got 8)"),
     (dict(min_disparity=97), "min_disparity must not exceed max_disparity (got 97 > 96)"),
     (dict(roi=(0, 0, 257, 10)), "roi must satisfy 0 <= x0 < x1 <= width and 0 <= y0 < y1 <= "
                                 "height (got (0, 0, 257, 10) for a 256x256 frame)"),
@@ -73,3 +76,14 @@ def test_dict_round_trip():
     assert StereoConfig.from_dict(cfg.to_dict()) == cfg
     with pytest.raises(ValueError, match="Unknown configuration field"):
         StereoConfig.from_dict({"bogus": 1})
+
+
+def test_half_disparities_count_in_steps():
+    paper, half = StereoConfig(), StereoConfig(half_disparities=True)
+    assert (paper.steps_per_pixel, paper.max_step, paper.min_step, paper.disparities) == (
+        1, 96, 2, 97)
+    assert (half.steps_per_pixel, half.max_step, half.min_step, half.disparities) == (
+        2, 192, 4, 193)
+    assert paper.disparity_px(7) == 7 and half.disparity_px(7) == 3.5
+    assert half.distance_m(7) == pytest.approx(192 / 3.5) and half.distance_m(0) is None
+    assert half.distance_m(8) == paper.distance_m(4)

@@ -66,6 +66,29 @@ def test_other_configurations(config):
     assert (ref.maps["disparity"] == 4).sum() > 20
 
 
+def test_half_disparities_through_the_whole_core(small_images):
+    # Every map and the result equal the model's with the half-pixel rule, on images; and
+    # vertical stripes whose side views are 9 px apart (d = 4.5: left at x + 5, right at
+    # x − 4), which the paper's rule cannot match at all, are found at step 9.
+    config = SMALL.replace(half_disparities=True)
+    triplets = [small_images[k] for k in ("road", "tsukuba")]
+    frames = run_core(config, triplets, features=True, max_cycles=100_000)
+    for frame, triplet in zip(frames, triplets):
+        assert_frame_equals_model(config, frame, triplet)
+    wide = WIDE.replace(half_disparities=True, parallel_disparities=2)
+    rng = np.random.default_rng(5)
+    row = np.repeat(rng.integers(0, 256, 40), rng.integers(3, 10, 40))[:wide.width + 9]
+    base = np.tile(row.astype(np.uint8), (wide.height, 1))
+    triplet = (base[:, :-9], base[:, 5:-4], base[:, 9:])
+    (frame,) = run_core(wide, [triplet], max_cycles=200_000)
+    ref = assert_frame_equals_model(wide, frame, triplet)
+    assert frame["result"]["found"] and frame["result"]["nearest_disparity"] == 9
+    assert (ref.maps["disparity"] == 9).sum() > 100
+    assert frame["map_cycles"] == StereoCore(wide).map_cycles_per_frame
+    paper = model.run_model(wide.replace(half_disparities=False), *triplet)
+    assert (paper.maps["disparity"] >= 0).sum() < (ref.maps["disparity"] == 9).sum() / 4
+
+
 def test_gaps_and_back_pressure(small_images):
     triplets = [small_images["tsukuba"], small_images["road"]]
     frames = run_core(SMALL.replace(parallel_disparities=2), triplets, gaps=0.3, stalls=0.5,

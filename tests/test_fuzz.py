@@ -102,12 +102,15 @@ def post_filter_parameters(draw, width, height, max_disparity):
 
 @st.composite
 def matcher_configs(draw, widths=(16, 40), heights=(5, 24), max_disparities=10):
-    """A configuration of the matcher: size, lanes, ``Dmax``, parallel disparities, overlap."""
+    """A configuration of the matcher: size, lanes, ``Dmax``, whole or half-pixel steps,
+    parallel disparities, overlap."""
     width, height, lanes = draw(sizes(widths, heights))
     max_disparity = draw(st.integers(0, min(max_disparities, (width - 1) // 2)))
+    half = draw(st.booleans())
+    steps = max_disparity * (2 if half else 1) + 1
     return StereoConfig(
         width=width, height=height, lanes=lanes, max_disparity=max_disparity,
-        parallel_disparities=draw(st.integers(1, min(4, max_disparity + 1))),
+        half_disparities=half, parallel_disparities=draw(st.integers(1, min(4, steps))),
         overlap_frames=draw(st.booleans()), min_disparity=0)
 
 

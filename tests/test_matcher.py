@@ -44,8 +44,11 @@ def assert_matches(config, frames, taken):
     WIDE,
     WIDE.replace(parallel_disparities=2),
     WIDE.replace(lanes=16, parallel_disparities=5),
+    SMALL.replace(half_disparities=True),
+    SMALL.replace(half_disparities=True, lanes=4, parallel_disparities=3),
+    WIDE.replace(half_disparities=True, parallel_disparities=4),
 ], ids=["32x24-l8-p1", "32x24-l4-p2", "32x24-l3-p3", "64x32-l8-p1", "64x32-l8-p2",
-        "64x32-l16-p5"])
+        "64x32-l16-p5", "32x24-half-l8-p1", "32x24-half-l4-p3", "64x32-half-l8-p4"])
 def test_equals_the_model_on_random_edges(config):
     rng = np.random.default_rng(config.lanes * 10 + config.parallel_disparities)
     frames = [random_frame(config, rng, 0.25), random_frame(config, rng, 0.45)]
@@ -126,6 +129,19 @@ def test_the_papers_cycle_count():
     assert Matcher(StereoConfig()).matching_cycles_per_frame == 496_640
     # Eight disparities in parallel: 66 560 cycles, within 1.6 % of the cameras' 65 536 pixels.
     assert Matcher(StereoConfig(parallel_disparities=8)).matching_cycles_per_frame == 66_560
+
+
+def test_half_disparities_cycle_count():
+    # docs/model.md §2.1: every (column, step) pair whose offsets ⌊s/2⌋, ⌈s/2⌉ stay in the row,
+    # counted one by one: 30 880 a group, 988 160 a frame at 256², Dmax 96, 8 lanes, P = 1.
+    w, dmax = 256, 96
+    pairs = sum(1 for x in range(w) for s in range(2 * dmax + 1)
+                if s // 2 <= x and s - s // 2 <= w - 1 - x)
+    half = StereoConfig(half_disparities=True)
+    assert Matcher(half).matching_cycles_per_frame == 32 * pairs == 988_160
+    assert Matcher(half.replace(parallel_disparities=16)).matching_cycles_per_frame == 32 * sum(
+        -(-sum(1 for s in range(2 * dmax + 1) if s // 2 <= x and s - s // 2 <= w - 1 - x)
+          // 16) for x in range(w))
 
 
 def test_memory_bits():

@@ -234,6 +234,32 @@ def match_reference(right, center, left, dmax):
     return disparity, multi
 
 
+def half_match_reference(right, center, left, dmax):
+    """Brute force of the half-pixel rule (docs/model.md §2), in steps of half a pixel: step
+    ``2d`` is ``R(x−d) & C'(x) & L(x+d)``, step ``2d+1`` is ``R(x−d) & C'(x) & L(x+d+1)``."""
+    (rp, rn), (cp, cn), (lp, ln) = right, center, left
+    h, w = cp.shape
+
+    def wide(c, y, x):
+        return any(0 <= x + k < w and c[y, x + k] for k in (-1, 0, 1))
+
+    disparity = np.full((h, w), -1, np.int16)
+    multi = np.zeros((h, w), bool)
+    for y, x in itertools.product(range(h), range(w)):
+        hits = []
+        for d in range(dmax + 1):
+            for step, reach in ((2 * d, d), (2 * d + 1, d + 1)):
+                if step > 2 * dmax or not (x - d >= 0 and x + reach <= w - 1):
+                    continue
+                if ((rp[y, x - d] and wide(cp, y, x) and lp[y, x + reach]) or
+                        (rn[y, x - d] and wide(cn, y, x) and ln[y, x + reach])):
+                    hits.append(step)
+        if hits:
+            disparity[y, x] = max(hits)
+            multi[y, x] = len(hits) > 1
+    return disparity, multi
+
+
 def empty(shape=(4, 24)):
     return np.zeros(shape, bool), np.zeros(shape, bool)
 
@@ -249,6 +275,36 @@ class TestMatch:
         np.testing.assert_array_equal(disparity, ref_d)
         np.testing.assert_array_equal(multi, ref_m)
         assert (disparity >= 0).sum() > 10 and multi.sum() > 0   # the case is not vacuous
+
+    def test_half_disparities_equal_their_definition_on_random_maps(self):
+        cfg = self.cfg.replace(half_disparities=True)
+        rng = np.random.default_rng(8)
+        maps = [tuple(rng.random((8, 24)) < 0.3 for _ in range(2)) for _ in range(3)]
+        disparity, multi = model.match(*maps, cfg)
+        ref_d, ref_m = half_match_reference(*maps, cfg.max_disparity)
+        np.testing.assert_array_equal(disparity, ref_d)
+        np.testing.assert_array_equal(multi, ref_m)
+        assert (disparity % 2 == 1).sum() > 10 and multi.sum() > 0   # odd steps are there
+
+    def test_an_odd_separation_matches_only_with_half_disparities(self):
+        # Left and right edges 7 px apart: d = 3.5, which the paper's rule cannot see.
+        r, c, l = empty(), empty(), empty()
+        r[0][1, 10 - 3] = c[0][1, 10] = l[0][1, 10 + 4] = True
+        disparity, _ = model.match(r, c, l, self.cfg)
+        assert (disparity >= 0).sum() == 0
+        half = self.cfg.replace(half_disparities=True)
+        disparity, multi = model.match(r, c, l, half)
+        # Step 7 (3.5 px: R(x − 3), L(x + 4)) at x = 10, and nowhere else: the side edges pin
+        # the column, the widened centre only lets the centre edge sit one pixel off.
+        assert disparity[1, 10] == 7 and not multi[1, 10]
+        assert (disparity >= 0).sum() == 1
+        assert half.disparity_px(7) == 3.5 and half.distance_m(7) == pytest.approx(192 / 3.5)
+
+    def test_an_even_separation_is_the_papers_disparity_in_steps(self):
+        r, c, l = empty(), empty(), empty()
+        r[0][1, 10 - 3] = c[0][1, 10] = l[0][1, 10 + 3] = True
+        disparity, _ = model.match(r, c, l, self.cfg.replace(half_disparities=True))
+        assert disparity[1, 10] == 6 and (disparity >= 0).sum() == 1
 
     def test_single_match(self):
         r, c, l = empty(), empty(), empty()

@@ -56,6 +56,24 @@ def test_full_frame_equals_the_model(full_build, case):
         "gradient", "thinning", "segment_filter", "matcher", "post_filter"]
 
 
+@pytest.mark.parametrize("distance", [55.0, 20.0])
+def test_full_frame_with_half_disparities_equals_the_model(distance):
+    # The half-pixel rule at 256 x 256 (2 · 96 + 1 steps), every map bit-exact, with camera
+    # gaps and back-pressure; at 55 m (d = 3.49, where the paper's rule finds nothing in this
+    # scene) the vehicle is found at 3.5 px.
+    half = FULL.replace(half_disparities=True)
+    scene = render_scene(half, SceneSpec(lead_distance_m=distance, seed=101))
+    images = (scene.left, scene.center, scene.right)
+    reference = api.run(half, *images, backend="numpy")
+    result = api.run(half, *images, backend="verilator", gaps=0.1, stalls=0.2, seed=4)
+    assert_same_maps(result, reference)
+    true_px = scene.truth["lead_disparity"]
+    assert result.found and abs(result.nearest_disparity_px - true_px) <= 0.5
+    assert (result.maps["disparity"] % 2 == 1).sum() > 20       # odd steps came out
+    if distance == 55.0:
+        assert not api.run(FULL, *images, backend="numpy").found
+
+
 def test_full_frame_with_gaps_and_back_pressure(full_build):
     scene = render_scene(FULL, SceneSpec(lead_distance_m=12.0, seed=5))
     images = (scene.left, scene.center, scene.right)
