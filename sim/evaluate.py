@@ -6,6 +6,7 @@ Every figure is computed here from renders and runs in this process; :func:`eval
 with the gateware; a sample of cases is confirmed on the exported Verilog under Verilator.
 """
 
+import itertools
 import multiprocessing
 import os
 import statistics
@@ -59,7 +60,7 @@ class Case:
     seed: int
     true_disparity: float | None
     found: bool
-    disparity: int
+    disparity: float            # pixels (x.5 with half_disparities)
     measured: float | None      # metres
     peer: dict                  # name -> measured metres or None
 
@@ -139,7 +140,7 @@ def scene_case(config, spec, peers=True, table=None):
             p = _nearest(np.where(edges, d, -1), config)
             peer[kind] = config.distance_m(p.disparity) if p.found else None
     case = Case(spec.lead_distance_m, spec.illumination, spec.second_vehicle_m, spec.seed,
-                true_d, peak.found, peak.disparity, result.distance_m, peer)
+                true_d, peak.found, config.disparity_px(peak.disparity), result.distance_m, peer)
     return case, scene, result
 
 
@@ -229,73 +230,98 @@ def _synthetic_section(config, cases, distances, illuminations):
     return text, false
 
 
-def _detection_sweep(config, distances, illuminations, seeds):
+def _detection_sweep(config, distances, illuminations, seeds, peers=True):
     """A lead vehicle at each of ``distances``, each light, ``seeds`` report seeds; no vehicle in
     the next lane (the table's sweep has those)."""
     specs = [SceneSpec(lead_distance_m=d, illumination=i, seed=REPORT_SEED + seed)
              for d in distances for i in illuminations for seed in range(seeds)]
-    return _cases(config, specs, label="every metre")
+    rule = "half-pixel rule" if config.half_disparities else "paper's rule"
+    return _cases(config, specs, peers=peers, label=f"every metre, {rule}")
 
 
-_DETECTORS = ("core", "StereoBM", "StereoSGBM")
+def _empty_sweep(config, illuminations, seeds):
+    """No lead vehicle, each light, ``seeds`` report seeds, with and without a vehicle in the
+    next lane at 25 m: every detection is a false one."""
+    specs = [SceneSpec(lead_distance_m=None, illumination=i, second_vehicle_m=second,
+                       seed=REPORT_SEED + seed)
+             for i in illuminations for second in (None, 25.0) for seed in range(seeds)]
+    return _cases(config, specs, peers=False, label="no vehicle")
 
 
-def _detected(case, kind, config):
-    return case.within_quantisation if kind == "core" else _peer_within(case, kind, config)
+def detection_columns(config, paper, half=None):
+    """``{name: [(case, within ±1 d)]}``: the core with the paper's rule (and the half-pixel
+    rule, on the same scenes), and the peers through the same post filter."""
+    columns = {"paper's rule": [(c, c.within_quantisation) for c in paper]}
+    if half is not None:
+        columns["half-pixel rule"] = [(c, c.within_quantisation) for c in half]
+    for kind in ("StereoBM", "StereoSGBM"):
+        columns[kind] = [(c, _peer_within(c, kind, config)) for c in paper]
+    return columns
 
 
-def _detection_rates(config, cases):
-    """``{(kind, light): (distances, rates)}``: the share of scenes within ±1 d per distance."""
+def _detection_rates(columns):
+    """``{(name, light): (distances, rates)}``: the share of scenes within ±1 d per distance."""
     rates = {}
-    for kind in _DETECTORS:
-        for light in sorted({c.illumination for c in cases}, reverse=True):
-            distances = sorted({c.distance for c in cases if c.illumination == light})
-            rates[kind, light] = (distances, [
-                statistics.mean(_detected(c, kind, config) for c in cases
+    for name, column in columns.items():
+        for light in sorted({c.illumination for c, _ in column}, reverse=True):
+            distances = sorted({c.distance for c, _ in column if c.illumination == light})
+            rates[name, light] = (distances, [
+                statistics.mean(ok for c, ok in column
                                 if c.distance == d and c.illumination == light)
                 for d in distances])
     return rates
 
 
-def _detection_section(config, cases, out):
-    """The sweep at every metre: totals by light and range, the distances the core misses
-    most, and ``detection.png`` (the rate against distance, core and peers)."""
-    lights = sorted({c.illumination for c in cases}, reverse=True)
-    ranges = ((5, 60), (61, 80))
+def _detection_section(config, columns, out, empty=None):
+    """The sweep at every metre: totals by light and range for each column, the distances each
+    rule misses most, false detections (``empty``: ``{rule: cases without a vehicle}``), and
+    ``detection.png`` (the rate against distance)."""
+    first = next(iter(columns.values()))
+    lights = sorted({c.illumination for c, _ in first}, reverse=True)
     rows = []
     for light in lights:
-        for lo, hi in ranges:
-            sel = [c for c in cases if c.illumination == light and lo <= c.distance <= hi]
-            if sel:
-                swept = sorted({c.distance for c in sel})
-                rows.append([f"{swept[0]:g}–{swept[-1]:g} m", f"{light:g}", len(sel), *(
-                    f"{sum(_detected(c, k, config) for c in sel)} "
-                    f"({100 * statistics.mean(_detected(c, k, config) for c in sel):.1f} %)"
-                    for k in _DETECTORS)])
-    text = _table(["lead vehicle", "light", "scenes", "core within ±1 d",
-                   "StereoBM within ±1 d", "StereoSGBM within ±1 d"], rows)
-    worst = []
-    for d in sorted({c.distance for c in cases}):
-        sel = [c for c in cases if c.distance == d]
-        missed = sum(not c.within_quantisation for c in sel)
-        if missed:
-            worst.append((missed / len(sel), d, missed, len(sel)))
-    if worst:
+        for lo, hi in ((5, 60), (61, 80)):
+            cells = []
+            for column in columns.values():
+                sel = [ok for c, ok in column if c.illumination == light and lo <= c.distance <= hi]
+                cells.append(f"{sum(sel)} ({100 * statistics.mean(sel):.1f} %)" if sel else None)
+            swept = sorted({c.distance for c, _ in first
+                            if c.illumination == light and lo <= c.distance <= hi})
+            if swept:
+                count = sum(1 for c, _ in first if c.illumination == light and
+                            lo <= c.distance <= hi)
+                rows.append([f"{swept[0]:g}–{swept[-1]:g} m", f"{light:g}", count, *cells])
+    text = _table(["lead vehicle", "light", "scenes",
+                   *(f"{name} within ±1 d" for name in columns)], rows)
+    for name, column in columns.items():
+        if name.startswith("Stereo"):
+            continue
+        worst = []
+        for d in sorted({c.distance for c, _ in column}):
+            sel = [ok for c, ok in column if c.distance == d]
+            if not all(sel):
+                worst.append((sel.count(False) / len(sel), d, sel.count(False), len(sel)))
         listed = ", ".join(f"{d:g} m (d = {config.distance_scale_m / d:.2f}): {m}/{n}"
                            for _, d, m, n in sorted(worst, reverse=True)[:10])
-        text += f"\n\nWhere the core misses most (missed or off by more than 1 d): {listed}."
-    _detection_plot(config, _detection_rates(config, cases), out / "detection.png")
+        text += (f"\n\nWhere the {name} misses most (missed or off by more than 1 d): "
+                 f"{listed or 'nowhere'}.")
+    if empty:
+        text += ("\n\nScenes without a lead vehicle (half of them with a vehicle in the next "
+                 "lane at 25 m), false detections: " + ", ".join(
+                     f"{name} **{sum(c.found for c in cases)} of {len(cases)}**"
+                     for name, cases in empty.items()) + ".")
+    _detection_plot(config, _detection_rates(columns), out / "detection.png")
     return text
 
 
 def _detection_plot(config, rates, path):
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(10, 4))
-    styles = {"core": "-", "StereoBM": "--", "StereoSGBM": ":"}
+    names = list(dict.fromkeys(name for name, _ in rates))
     lights = sorted({light for _, light in rates}, reverse=True)
-    for (kind, light), (distances, rate) in rates.items():
-        ax.plot(distances, [100 * r for r in rate], styles[kind],
-                color=f"C{lights.index(light)}", label=f"{kind}, light {light:g}")
+    for (name, light), (distances, rate) in rates.items():
+        ax.plot(distances, [100 * r for r in rate], ("-", "--", ":")[lights.index(light)],
+                color=f"C{names.index(name)}", label=f"{name}, light {light:g}")
     top = max(max(d) for d, _ in rates.values())
     low = min(min(d) for d, _ in rates.values())
     for n in range(1, 100):          # disparities n + ½: where the paper's rule has no match
@@ -311,6 +337,16 @@ def _detection_plot(config, rates, path):
     plt.close(fig)
 
 
+def half_config(config):
+    """The half-pixel rule beside ``config``: the same, with ``half_disparities``."""
+    return config.replace(half_disparities=True)
+
+
+def _rule_defaults(config):
+    steps = "step" if config.histogram_window == 1 else "steps"
+    return f"window ±{config.histogram_window} {steps}, threshold {config.histogram_threshold}"
+
+
 def _span(distances):
     """``5…80`` for a run of whole metres, else the list."""
     whole = list(range(int(distances[0]), int(distances[-1]) + 1))
@@ -319,7 +355,7 @@ def _span(distances):
     return ", ".join(f"{d:g}" for d in distances)
 
 
-def _summary(config, cases, tsukuba, dense=None):
+def _summary(config, cases, tsukuba, dense=None, half=None, empty=None):
     """Sentences computed from the results: what works, where it fails, by how much."""
     lines = []
     if dense:
@@ -331,7 +367,17 @@ def _summary(config, cases, tsukuba, dense=None):
         lines.append(f"- Lead vehicle at {_span(sorted({c.distance for c in near}))} m, light "
                      f"{lights}, {seeds} seed{'s' if seeds > 1 else ''} each: **{ok} of "
                      f"{len(near)} ({100 * ok / len(near):.1f} %)** within ±1 disparity of the "
-                     "truth (next section).")
+                     "truth with the paper's rule (next section).")
+        if half:
+            near = [c for c in half if c.distance <= 60]
+            ok = sum(c.within_quantisation for c in near)
+            lines.append(f"- The same scenes with half-pixel disparities (`--half-disparities "
+                         f"yes`, docs/model.md §2.1, {_rule_defaults(half_config(config))}): "
+                         f"**{ok} of {len(near)} ({100 * ok / len(near):.1f} %)**.")
+    if empty:
+        lines.append("- Vehicle-free scenes of those seeds, false detections: " + ", ".join(
+            f"{name} {sum(c.found for c in cases)} of {len(cases)}"
+            for name, cases in empty.items()) + ".")
     day = [c for c in cases if c.distance is not None and c.distance <= 60 and
            c.illumination == 1.0]
     ok = sum(c.within_quantisation for c in day)
@@ -378,12 +424,15 @@ def _summary(config, cases, tsukuba, dense=None):
 def _tsukuba_section(config, views):
     rows = []
     figures = {}
-    for step, cols in ((1, (2, 3, 4)), (2, (1, 3, 5))):
+    rules = ((config, ""), (half_config(config), " (half-pixel)"))
+    for (step, cols), (rule, name) in itertools.product(((1, (2, 3, 4)), (2, (1, 3, 5))), rules):
         *images, truth = tsukuba_triplet(views, step)
         for dmax in (config.max_disparity, 16 * step):
-            c = config.replace(max_disparity=dmax)
+            c = rule.replace(max_disparity=dmax)
             result = model.run_model(c, *images)
-            d, multi = result.maps["disparity"], result.maps["multi"]
+            # In pixels (−1 stays negative where nothing matched).
+            d = result.maps["disparity"] / c.steps_per_pixel
+            multi = result.maps["multi"]
             edges = result.maps["segments_center_pos"] | result.maps["segments_center_neg"]
             coverage = float(((d >= 0) & edges).sum() / max(edges.sum(), 1))
             acc_all, n_all = accuracy(d, truth)
@@ -393,9 +442,12 @@ def _tsukuba_section(config, views):
             for kind in ("StereoBM", "StereoSGBM"):
                 peers[kind] = accuracy(peer_disparity(kind, images[1], images[2], c), truth,
                                        matched)[0]
-            figures[step, dmax] = acc_all
-            figures[step, dmax, "StereoBM"] = peers["StereoBM"]
-            rows.append([f"col{cols[0]}/{cols[1]}/{cols[2]}", dmax, f"{coverage:.3f}", n_all,
+            if rule.half_disparities:
+                figures[step, dmax, "half"] = acc_all
+            else:
+                figures[step, dmax] = acc_all
+                figures[step, dmax, "StereoBM"] = peers["StereoBM"]
+            rows.append([f"col{cols[0]}/{cols[1]}/{cols[2]}{name}", dmax, f"{coverage:.3f}", n_all,
                          f"{acc_all:.3f}", f"{acc_single:.3f}", f"{peers['StereoBM']:.3f}",
                          f"{peers['StereoSGBM']:.3f}"])
     text = _table(["triplet", "Dmax", "coverage", "matched", "within 1 px (all)",
@@ -425,7 +477,8 @@ def _ablation_section(config, seeds, distances):
     rows = []
     variants = {"trinocular (the paper's)": (config, False),
                 "binocular (centre–right only)": (config, True),
-                "trinocular, no segment filter": (config.replace(segment_min_pixels=1), False)}
+                "trinocular, no segment filter": (config.replace(segment_min_pixels=1), False),
+                "trinocular, half-pixel disparities": (half_config(config), False)}
     for name, (c, binocular) in variants.items():
         good = total = found = n = 0
         for d in distances:
@@ -440,9 +493,11 @@ def _ablation_section(config, seeds, distances):
                     disparity = result.maps["disparity"]
                 known = (disparity >= 0) & (scene.disparity > 0)
                 total += int(known.sum())
-                good += int((np.abs(disparity - scene.disparity) <= 1)[known].sum())
+                pixels = disparity / c.steps_per_pixel
+                good += int((np.abs(pixels - scene.disparity) <= 1)[known].sum())
                 peak = _nearest(disparity, c)
-                found += peak.found and abs(peak.disparity - scene.truth["lead_disparity"]) <= 1
+                found += peak.found and abs(c.disparity_px(peak.disparity) -
+                                            scene.truth["lead_disparity"]) <= 1
                 n += 1
         rows.append([name, total, f"{1 - good / max(total, 1):.3f}", f"{found}/{n}"])
     matching = _table(["matching", "matched pixels", "false-match rate (> 1 px off)",
@@ -556,7 +611,12 @@ def evaluate(out_dir, *, quick=False, seeds=None, data_dir=None, verilator=True)
     dense_distances = QUICK_SWEEP_DISTANCES if quick else SWEEP_DISTANCES
     dense_seeds = 1 if quick else SWEEP_SEEDS
     dense = _detection_sweep(config, dense_distances, SWEEP_ILLUMINATIONS, dense_seeds)
-    detection = _detection_section(config, dense, out)
+    half = _detection_sweep(half_config(config), dense_distances, SWEEP_ILLUMINATIONS,
+                            dense_seeds, peers=False)
+    empty = {"paper's rule": _empty_sweep(config, SWEEP_ILLUMINATIONS, dense_seeds),
+             "half-pixel rule": _empty_sweep(half_config(config), SWEEP_ILLUMINATIONS,
+                                             dense_seeds)}
+    detection = _detection_section(config, detection_columns(config, dense, half), out, empty)
     _plots(config, cases, distances, out)
     tsukuba = None
     if images is not None:
@@ -572,7 +632,7 @@ def evaluate(out_dir, *, quick=False, seeds=None, data_dir=None, verilator=True)
         "",
         "## Summary",
         "",
-        *_summary(config, cases, tfig if tsukuba else None, dense),
+        *_summary(config, cases, tfig if tsukuba else None, dense, half, empty),
         "",
         "## Detection at every metre",
         "",
@@ -580,8 +640,9 @@ def evaluate(out_dir, *, quick=False, seeds=None, data_dir=None, verilator=True)
         f"{', '.join(f'{i:g}' for i in SWEEP_ILLUMINATIONS)} (day and dusk), {dense_seeds} "
         f"seed(s) each (seeds from {REPORT_SEED}; the defaults were chosen on seeds "
         f"{TUNING_SEEDS.start}…{TUNING_SEEDS.stop - 1}): a grid dense enough that a failure "
-        "between the table's distances shows. *Within ±1 d* as in the table below; the peers "
-        "through the same post filter on the same centre edge pixels.",
+        "between the table's distances shows. *Within ±1 d* as in the table below; the "
+        "half-pixel rule (docs/model.md §2.1) on the same scenes; the peers through the "
+        "paper's post filter on the same centre edge pixels.",
         "",
         detection,
         "",
@@ -601,7 +662,8 @@ def evaluate(out_dir, *, quick=False, seeds=None, data_dir=None, verilator=True)
         "",
         "![measured against true distance](distance.png)",
     ]
-    figures = {"cases": cases, "false_detections": false, "dense": dense}
+    figures = {"cases": cases, "false_detections": false, "dense": dense, "half": half,
+               "empty": empty}
 
     if tsukuba is not None:
         figures["tsukuba"] = tfig

@@ -76,7 +76,11 @@ def test_quick_run_writes_the_report(tmp_path):
         assert heading in text, heading
     # The quick sweep holds two blind-spot distances (d = 5.65 and 3.56, near n + ½): the paper's
     # rule misses them in the report's seeds, and the report says so.
-    assert "Where the core misses most" in text and "54 m (d = 3.56)" in text
+    assert "Where the paper's rule misses most" in text and "54 m (d = 3.56)" in text
+    # The half-pixel rule side by side: on the same scenes, Tsukuba and the ablation.
+    assert "half-pixel rule within ±1 d" in text and "col2/3/4 (half-pixel)" in text
+    assert "| trinocular, half-pixel disparities |" in text
+    assert "false detections: paper's rule **0 of 4**, half-pixel rule **0 of 4**" in text
     assert "| 20 m | 1 | 9.6 |" in text
     assert "1 of 1 sample scenes" in text
     for picture in ("distance.png", "detection.png", "scene_20m_light1_disparity.png",
