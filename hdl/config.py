@@ -7,7 +7,7 @@ two cannot drift apart.
 
 from dataclasses import asdict, dataclass, fields, replace
 
-__all__ = ["StereoConfig", "MAX_SIZE", "require_config", "require_whole_pixels"]
+__all__ = ["StereoConfig", "MAX_SIZE", "PRESETS", "require_config", "require_whole_pixels"]
 
 #: Largest frame side the address counters are sized for.
 MAX_SIZE = 4096
@@ -218,6 +218,13 @@ class StereoConfig:
 
     # --- conversions ------------------------------------------------------------------------
 
+    @classmethod
+    def preset(cls, name, **changes):
+        """The configuration of preset ``name`` (:data:`PRESETS`), with ``changes`` on top."""
+        if name not in PRESETS:
+            raise ValueError(f"preset must be one of {', '.join(PRESETS)}, not {name!r}")
+        return cls(**{**PRESETS[name], **changes})
+
     def replace(self, **changes):
         """A copy with some fields changed, validated again."""
         return replace(self, **changes)
@@ -240,6 +247,16 @@ class StereoConfig:
         if data.get("roi") is not None:
             data["roi"] = tuple(data["roi"])
         return cls(**data)
+
+
+#: Named sets of fields over the defaults. ``paper``: the paper's rules, the defaults
+#: themselves. ``half``: half-pixel disparities (docs/model.md §2.1) with the post-filter
+#: threshold chosen for them on the tuning seeds (``scripts/sweep_defaults.py
+#: --half-disparities --every-metre``: window ±1 step, threshold 20).
+PRESETS = {
+    "paper": {},
+    "half": {"half_disparities": True, "histogram_threshold": 20},
+}
 
 
 def require_config(config):

@@ -12,7 +12,7 @@ import sys
 from dataclasses import fields
 from pathlib import Path
 
-from ..hdl.config import StereoConfig, require_whole_pixels
+from ..hdl.config import PRESETS, StereoConfig, require_whole_pixels
 from . import api, backends
 from .result import InputError, staged_folder, write_atomically
 
@@ -89,6 +89,10 @@ def _parse_roi(text):
 
 def _add_config_flags(parser):
     group = parser.add_argument_group("configuration (defaults as StereoConfig)")
+    group.add_argument("--preset", choices=list(PRESETS), default="paper",
+                       help="a named set of the fields below, which flags then override: paper "
+                            "(the paper's rules, the defaults) or half (half-pixel disparities "
+                            "and the threshold chosen for them) (default %(default)s)")
     defaults = StereoConfig()
     for f in fields(StereoConfig):
         default = getattr(defaults, f.name)
@@ -102,7 +106,10 @@ def _add_config_flags(parser):
 
 
 def _config_overrides(args):
-    return {k[len("config_"):]: v for k, v in vars(args).items() if k.startswith("config_")}
+    """The fields ``--preset`` sets, and over them those given as flags."""
+    fields_given = {k[len("config_"):]: v for k, v in vars(args).items()
+                    if k.startswith("config_")}
+    return {**PRESETS[getattr(args, "preset", "paper")], **fields_given}
 
 
 def _whole_pixels(config, what):

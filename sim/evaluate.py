@@ -19,7 +19,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from ..hdl.config import StereoConfig
+from ..hdl.config import PRESETS, StereoConfig
 from ..hdl.tables import sobel_table
 from . import model
 from .pictures import _pyplot, disparity_picture, histogram_picture
@@ -338,8 +338,9 @@ def _detection_plot(config, rates, path):
 
 
 def half_config(config):
-    """The half-pixel rule beside ``config``: the same, with ``half_disparities``."""
-    return config.replace(half_disparities=True)
+    """The half-pixel rule beside ``config``: the same, with the ``half`` preset's fields
+    (:data:`~trinocular.hdl.config.PRESETS`)."""
+    return config.replace(**PRESETS["half"])
 
 
 def _rule_defaults(config):

@@ -103,6 +103,7 @@ def command(name, triplet, work, *extra):
     (["--roi", "1,2,3"], ["argument --roi: expected X0,Y0,X1,Y1"]),
     (["--overlap-frames", "maybe"], ["argument --overlap-frames: not yes or no: 'maybe'"]),
     (["--half-disparities", "maybe"], ["argument --half-disparities: not yes or no: 'maybe'"]),
+    (["--preset", "fast"], ["argument --preset: invalid choice: 'fast'"]),
     (["--no-such-flag"], ["unrecognized arguments: --no-such-flag"]),
 ])
 def test_bad_configuration(capsys, triplet, work, name, flags, fragments):
@@ -403,6 +404,20 @@ def test_staged_folder_failure_leaves_nothing(tmp_path):
         (stage / "data").write_text("half")
         raise KeyboardInterrupt
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_half_preset_and_a_flag_over_it(capsys, triplet, tmp_path):
+    out = tmp_path / "out"
+    status, stdout, _ = call(capsys, *COMMANDS["run"](triplet, out), "--preset", "half",
+                             "--json")
+    assert status == 0
+    result = json.loads(stdout)
+    assert result["disparity_step"] == 0.5 and result["config"]["half_disparities"]
+    assert result["config"]["histogram_threshold"] == 20
+    assert result["nearest_disparity"] == result["nearest_step"] / 2
+    status, stdout, _ = call(capsys, *COMMANDS["run"](triplet, tmp_path / "again"), "--preset",
+                             "half", "--histogram-threshold", "7", "--json")
+    assert status == 0 and json.loads(stdout)["config"]["histogram_threshold"] == 7
 
 
 def test_result_json_of_a_complete_folder(capsys, triplet, tmp_path):

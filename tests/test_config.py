@@ -87,3 +87,12 @@ def test_half_disparities_count_in_steps():
     assert paper.disparity_px(7) == 7 and half.disparity_px(7) == 3.5
     assert half.distance_m(7) == pytest.approx(192 / 3.5) and half.distance_m(0) is None
     assert half.distance_m(8) == paper.distance_m(4)
+
+
+def test_presets():
+    assert StereoConfig.preset("paper") == StereoConfig()
+    half = StereoConfig.preset("half", width=64, max_disparity=12)
+    assert half.half_disparities and half.histogram_threshold == 20 and half.width == 64
+    assert StereoConfig.preset("half", histogram_threshold=12).histogram_threshold == 12
+    with pytest.raises(ValueError, match="^preset must be one of paper, half, not 'fast'$"):
+        StereoConfig.preset("fast")
