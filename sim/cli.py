@@ -406,7 +406,7 @@ def cmd_track(args):
     print(f"trinocular track ({args.backend}, {args.filter} filter): {len(rows)} {what} "
           f"frames at {fps:g} frames/s, {config.width}x{config.height}, "
           f"Dmax {config.max_disparity}")
-    print("  frame  time_s  d   distance  filtered  speed     ttc      age  note")
+    print("  frame  time_s     d   distance  filtered  speed     ttc      age  note")
     for row in rows:
         print("  " + row.text())
     print(f"  {summary['found_frames']} of {len(rows)} frames with a vehicle; wrote {out}/ "

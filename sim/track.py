@@ -408,7 +408,7 @@ class TrackRow:
             return f"{'-' if value is None else format(value, fmt):>{width}}"
 
         what = "fault" if self.fault else ("" if e.found else "nothing")
-        return (f"{self.frame:5d}  {self.time_s:6.2f}  {num(e.disparity, 'd', 2)}  "
+        return (f"{self.frame:5d}  {self.time_s:6.2f}  {num(e.disparity, 'g', 4)}  "
                 f"{num(e.distance_m, '.2f', 7)} m  {num(e.filtered_distance_m, '.2f', 6)} m  "
                 f"{num(e.speed_mps, '+.2f', 6)} m/s  {num(e.ttc_s, '.1f', 5)} s  "
                 f"{num(e.age, 'd', 3)}  {' '.join(filter(None, (what, e.note)))}").rstrip()

@@ -24,12 +24,12 @@ SETTLE = 15
 SPEED_TOL_MPS, TTC_TOL = 0.7, 0.25
 
 
-def run_sequence(motion, frames, seed=0):
+def run_sequence(motion, frames, seed=0, config=CONFIG):
     """(estimates, truths) of a rendered sequence through the numpy model."""
     disparities, truths = [], []
-    for _, scene in render_sequence(CONFIG, motion, frames):
-        result = api.run(CONFIG, scene.left, scene.center, scene.right, backend="numpy")
-        disparities.append(result.nearest_disparity if result.found else None)
+    for _, scene in render_sequence(config, motion, frames):
+        result = api.run(config, scene.left, scene.center, scene.right, backend="numpy")
+        disparities.append(result.nearest_disparity_px if result.found else None)
         truths.append(scene.truth)
     return track(disparities, SCALE, TrackerParams()), truths
 
@@ -92,6 +92,20 @@ def test_params_are_checked(bad):
 
 def test_approach_speed_and_ttc_converge():
     estimates, truths = run_sequence(Motion("approach", 30.0, 5.0), 30)
+    for k, (e, t) in enumerate(zip(estimates, truths)):
+        if k < SETTLE:
+            continue
+        assert e.speed_mps == pytest.approx(t["true_speed_mps"], abs=SPEED_TOL_MPS), k
+        true_ttc = t["true_distance_m"] / t["true_speed_mps"]
+        assert e.ttc_s == pytest.approx(true_ttc, rel=TTC_TOL), k
+
+
+def test_approach_with_half_pixel_disparities():
+    # The half preset's results, in pixels (x.5 among them), tracked by the same filter: the
+    # same tolerances hold.
+    estimates, truths = run_sequence(Motion("approach", 30.0, 5.0), 30,
+                                     config=StereoConfig.preset("half"))
+    assert any(e.disparity is not None and e.disparity % 1 == 0.5 for e in estimates)
     for k, (e, t) in enumerate(zip(estimates, truths)):
         if k < SETTLE:
             continue
