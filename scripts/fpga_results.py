@@ -9,6 +9,8 @@ Runs, each through `trinocular.sim.synth` exactly as `trinocular synth` does:
   16 AND gates) on ECP5-25k at 100 MHz;
 * ``keep_up_85k``: enough disparities in parallel to keep up with the cameras, on ECP5-85k;
 * ``paper_640x480_85k``: the paper's configuration at 640 x 480 on ECP5-85k;
+* ``half_25k``: the paper's configuration with half-pixel disparities (the ``half`` preset) on
+  ECP5-25k;
 * ``asic_matcher``, ``asic_core``: NAND2 equivalents of the matcher alone and of the whole core
   (paper's configuration), memories listed apart;
 * ``tracker_25k``, ``asic_tracker``: the gap tracker after the core (``hdl/tracker.py``) on
@@ -30,11 +32,13 @@ from trinocular.sim.synth import synthesize, synthesize_asic
 PAPER = StereoConfig()
 KEEP_UP = StereoConfig(parallel_disparities=8, overlap_frames=True)
 LARGE = StereoConfig(width=640, height=480)
+HALF = StereoConfig.preset("half")
 
 RUNS = {
     "paper_25k": lambda: synthesize(PAPER, device="ecp5-25k"),
     "keep_up_85k": lambda: synthesize(KEEP_UP, device="ecp5-85k"),
     "paper_640x480_85k": lambda: synthesize(LARGE, device="ecp5-85k"),
+    "half_25k": lambda: synthesize(HALF, device="ecp5-25k"),
     "asic_matcher": lambda: synthesize_asic(PAPER, unit="matcher"),
     "asic_core": lambda: synthesize_asic(PAPER, unit="core"),
     "tracker_25k": lambda: synthesize(PAPER, device="ecp5-25k", unit="tracker"),
@@ -46,6 +50,7 @@ def _fpga_row(name, r):
     c = r["config"]
     used = r["utilisation"]
     overlap = ", overlapping" if c["overlap_frames"] else ""
+    overlap += ", half-pixel" if c.get("half_disparities") else ""
     return (f"| {name} | {c['width']}×{c['height']}, Dmax {c['max_disparity']}, "
             f"P = {c['parallel_disparities']}{overlap} | {r['device']} | "
             f"**{r['fmax_mhz']:.1f}** "
@@ -71,7 +76,7 @@ def write_report(results, out):
         "frames/s | LUT mapper |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for name in ("paper_25k", "keep_up_85k", "paper_640x480_85k"):
+    for name in ("paper_25k", "keep_up_85k", "paper_640x480_85k", "half_25k"):
         if name in results:
             lines.append(_fpga_row(name, results[name]))
     targets = [("paper_25k", "the paper's configuration on ECP5-25k: Fmax ≥ 100 MHz, "
