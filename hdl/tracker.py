@@ -61,7 +61,7 @@ from amaranth.hdl import Cat, Module, Mux, Signal, signed
 from amaranth.lib import data, memory, stream, wiring
 from amaranth.lib.wiring import In, Out
 
-from .config import require_config, require_whole_pixels
+from .config import require_config
 from .tables import DISTANCE_BITS
 
 __all__ = ["TrackerParams", "GapTracker", "tracker_tables", "tracker_input_layout",
@@ -162,12 +162,13 @@ def alpha_beta(tracking_index):
 def tracker_tables(config, params):
     """The constant tables of the rules in the module docstring, for the model and the unit.
 
-    Returns a dict: ``alpha`` and ``beta``, int arrays indexed ``[d, Δ − 1]`` (``d`` in
-    ``0 … Dmax``, ``Δ`` in ``1 … max_age + 1``; row 0 is unused and zero), ``start_alpha`` by
-    ``n`` and ``start_beta`` by ``[n, Δ − 1]`` (``n`` in ``0 … 15``; rows 0 and 1 unused and
-    zero), ``gate`` by ``d`` (cm, saturated to 16 bits; 0 at ``d = 0``) and ``fps_q8``.
+    Returns a dict: ``alpha`` and ``beta``, int arrays indexed ``[d, Δ − 1]`` (``d`` the
+    disparity step the core reports, ``0 … max_step``; ``Δ`` in ``1 … max_age + 1``; row 0 is
+    unused and zero), ``start_alpha`` by ``n`` and ``start_beta`` by ``[n, Δ − 1]`` (``n`` in
+    ``0 … 15``; rows 0 and 1 unused and zero), ``gate`` by ``d`` (cm, saturated to 16 bits; 0
+    at ``d = 0``) and ``fps_q8``. Every rule takes the step's disparity in pixels
+    (``StereoConfig.disparity_px``: half of it with ``half_disparities``).
     """
-    require_whole_pixels(config, "the gap tracker")
     check_fixed_params(params)
     scale = config.distance_scale_m
     deltas = params.max_age + 1
@@ -175,7 +176,8 @@ def tracker_tables(config, params):
     beta = np.zeros((config.disparities, deltas), dtype=np.int64)
     gate = np.zeros(config.disparities, dtype=np.int64)
     for d in range(1, config.disparities):
-        sigma_z = params.sigma_disparity_px * scale / (d * d)
+        px = config.disparity_px(d)
+        sigma_z = params.sigma_disparity_px * scale / (px * px)
         for k in range(deltas):
             delta = k + 1
             t = delta / params.fps
@@ -183,8 +185,8 @@ def tracker_tables(config, params):
                               else math.inf)
             alpha[d, k] = round(a * (1 << GAIN_BITS))
             beta[d, k] = round(b / delta * (1 << GAIN_BITS))
-        g = params.gate_px + params.gate_fraction * d
-        gate[d] = min(round(100 * scale * g / (d * d)), (1 << DISTANCE_BITS) - 1)
+        g = params.gate_px + params.gate_fraction * px
+        gate[d] = min(round(100 * scale * g / (px * px)), (1 << DISTANCE_BITS) - 1)
     start_alpha = np.zeros(HITS_MAX + 1, dtype=np.int64)
     start_beta = np.zeros((HITS_MAX + 1, deltas), dtype=np.int64)
     for n in range(2, HITS_MAX + 1):
@@ -200,7 +202,7 @@ def tracker_input_layout(config):
     return data.StructLayout({
         "found": 1,
         "fault": 1,
-        "disparity": range(config.max_disparity + 1),
+        "disparity": range(config.disparities),      # a step, as the core reports it
         "distance_cm": DISTANCE_BITS,
         "elapsed": range(MAX_AGE_LIMIT + 2),     # frames since the input before (1 or more)
     })

@@ -12,7 +12,7 @@ import sys
 from dataclasses import fields
 from pathlib import Path
 
-from ..hdl.config import PRESETS, StereoConfig, require_whole_pixels
+from ..hdl.config import PRESETS, StereoConfig
 from . import api, backends
 from .result import InputError, staged_folder, write_atomically
 
@@ -110,14 +110,6 @@ def _config_overrides(args):
     fields_given = {k[len("config_"):]: v for k, v in vars(args).items()
                     if k.startswith("config_")}
     return {**PRESETS[getattr(args, "preset", "paper")], **fields_given}
-
-
-def _whole_pixels(config, what):
-    """``require_whole_pixels`` as a one-line error."""
-    try:
-        return require_whole_pixels(config, what)
-    except ValueError as exc:
-        raise InputError(str(exc)) from None
 
 
 def _make_config(args, **base):
@@ -390,8 +382,6 @@ def cmd_track(args):
         for triplet in sequence.triplets(notes=api._note):
             if config is None:
                 config = api.config_for(triplet[1], **{**base, **_config_overrides(args)})
-                if args.filter == "fixed":
-                    _whole_pixels(config, "--filter fixed (the gap tracker)")
             yield api.run(config, *triplet, backend=args.backend, **options)
             bar.update()
 

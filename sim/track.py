@@ -233,6 +233,7 @@ class FixedTracker:
     """
 
     def __init__(self, config, params=TrackerParams()):
+        self.config = config
         self.params = params
         self.tables = tracker_tables(config, params)
         self.scale = config.distance_scale_m
@@ -307,7 +308,8 @@ class FixedTracker:
         outputs, note = self.update(found, fault, disparity if found else 0,
                                     distance_cm if found else 0, elapsed)
         taken = found and not fault
-        seen = (taken, disparity if taken else None, self.scale / disparity if taken else None)
+        px = self.config.disparity_px(disparity) if taken else None
+        seen = (taken, px, self.scale / px if taken else None)
         if not outputs["track"]:
             return Estimate(*seen, None, None, None, None, note)
         gap = outputs["gap_cm"] / 100

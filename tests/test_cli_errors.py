@@ -442,12 +442,11 @@ def test_a_verilator_build_without_a_compiler(capsys, monkeypatch, triplet, tmp_
 
 
 @pytest.mark.parametrize("args", [
-    ["verilog", "--unit", "tracker"], ["verilog", "--unit", "board"],
-    ["synth", "--unit", "tracker"], ["build"],
+    ["verilog", "--unit", "board"], ["synth", "--unit", "board"], ["build"],
 ])
-def test_units_that_take_whole_pixels_refuse_half_disparities(capsys, work, args):
+def test_the_board_top_refuses_half_disparities(capsys, work, args):
+    # Its result line prints whole-pixel disparities.
     out = ["-o", work / "x.v"] if args[0] == "verilog" else (
         ["--out", work / "b"] if args[0] == "build" else ["--json", work / "r.json"])
-    line = assert_fails(capsys, [*args, "--half-disparities", "yes", *out],
-                        "takes whole-pixel disparities only", progress=True)
-    assert ("gap tracker" if "tracker" in args else "board top") in line
+    assert_fails(capsys, [*args, "--half-disparities", "yes", *out],
+                 "the board top takes whole-pixel disparities only", progress=True)

@@ -2,6 +2,7 @@
 (`trinocular.sim.track.FixedTracker`) on every output of every frame, its tables, its rules and
 its accuracy on rendered sequences."""
 
+import functools
 import math
 
 import numpy as np
@@ -25,10 +26,11 @@ CONFIG = StereoConfig()
 DISTANCE = distance_table(CONFIG)
 
 
-def frame(d, fault=False, elapsed=1):
-    """A frame's result as the unit takes it: ``d`` None for nothing found."""
+def frame(d, fault=False, elapsed=1, table=DISTANCE):
+    """A frame's result as the unit takes it: ``d`` None for nothing found; ``table`` the
+    configuration's distance table."""
     return {"found": int(d is not None), "fault": int(fault), "disparity": d or 0,
-            "distance_cm": int(DISTANCE[d or 0]) if not fault else 0, "elapsed": elapsed}
+            "distance_cm": int(table[d or 0]) if not fault else 0, "elapsed": elapsed}
 
 
 def model_outputs(config, params, inputs):
@@ -36,9 +38,12 @@ def model_outputs(config, params, inputs):
     return [tracker.update(**item)[0] for item in inputs]
 
 
-def random_inputs(rng, count, max_disparity=CONFIG.max_disparity):
-    """A lead vehicle that wanders in disparity, with noise, stray peaks, faults, frames with
-    nothing, frames not reported (``elapsed`` > 1), jumps to another vehicle and long losses."""
+def random_inputs(rng, count, config=CONFIG):
+    """A lead vehicle that wanders in disparity (steps of ``config``), with noise, stray peaks,
+    faults, frames with nothing, frames not reported (``elapsed`` > 1), jumps to another vehicle
+    and long losses."""
+    max_disparity = config.max_step
+    take = functools.partial(frame, table=distance_table(config))
     inputs, d = [], 8.0
     while len(inputs) < count:
         d = min(max(d + rng.normal(0, 0.4), 1.0), max_disparity)
@@ -46,17 +51,17 @@ def random_inputs(rng, count, max_disparity=CONFIG.max_disparity):
         if event < 0.05:
             d = float(rng.integers(1, max_disparity + 1))           # another vehicle
         if event < 0.10:
-            inputs.append(frame(int(rng.integers(1, max_disparity + 1))))   # a stray peak
+            inputs.append(take(int(rng.integers(1, max_disparity + 1))))   # a stray peak
         elif event < 0.15:
-            inputs.append(frame(None))
+            inputs.append(take(None))
         elif event < 0.19:
-            inputs.append(frame(int(round(d)), fault=True))
+            inputs.append(take(int(round(d)), fault=True))
         elif event < 0.22:
-            inputs.extend(frame(None) for _ in range(int(rng.integers(3, 18))))
+            inputs.extend(take(None) for _ in range(int(rng.integers(3, 18))))
         else:
             elapsed = int(rng.choice([1, 1, 1, 1, 2, 3, 15])) if event > 0.9 else 1
             noisy = int(min(max(round(d + rng.normal(0, 0.3)), 1), max_disparity))
-            inputs.append(frame(noisy, elapsed=elapsed))
+            inputs.append(take(noisy, elapsed=elapsed))
     return inputs[:count]
 
 
@@ -113,14 +118,24 @@ def test_the_gates_boundaries_are_exact():
     assert notes[9:] == ["outlier", "outlier", "outlier", "new track", "outlier"]
 
 
-def test_a_small_configuration_equals_the_model():
-    config = StereoConfig(width=32, height=24, max_disparity=8)
-    rng = np.random.default_rng(4)
-    inputs = [{**item, "distance_cm": int(distance_table(config)[item["disparity"]])
-               if not item["fault"] else 0}
-              for item in random_inputs(rng, 120, max_disparity=8)]
+@pytest.mark.parametrize("half", [False, True], ids=["whole", "half-pixel"])
+def test_a_small_configuration_equals_the_model(half):
+    # With half_disparities the unit takes the core's steps (0 … 2·Dmax) and its tables hold
+    # the rules at half the step in pixels.
+    config = StereoConfig(width=32, height=24, max_disparity=8, half_disparities=half)
+    inputs = random_inputs(np.random.default_rng(4), 120, config)
     outputs = run_tracker(config, TrackerParams(), inputs)
     assert [o for o, _ in outputs] == model_outputs(config, TrackerParams(), inputs)
+    assert sum(o["track"] for o, _ in outputs) > 40
+
+
+def test_half_pixel_tables_are_the_whole_pixel_rules_at_half_the_step():
+    whole = tracker_tables(CONFIG, TrackerParams())
+    half = tracker_tables(CONFIG.replace(half_disparities=True), TrackerParams())
+    for name in ("alpha", "beta", "gate"):
+        np.testing.assert_array_equal(half[name][2::2], whole[name][1:], err_msg=name)
+    # An odd step lies between its neighbours: nearer (larger d) means a smaller gate in cm.
+    assert whole["gate"][5] > half["gate"][11] > whole["gate"][6]
 
 
 def test_the_gains_are_the_steady_state_kalman_gains():

@@ -216,16 +216,19 @@ def test_track_through_the_verilog_equals_the_model(full_build, tmp_path, capsys
     assert sum(row["found"] == "1" for row in tables["verilator"]) >= 3
 
 
-@pytest.mark.parametrize("params", [TrackerParams(), TrackerParams(max_age=14, fps=25.0)],
-                         ids=["defaults", "max-age-14-25fps"])
-def test_the_tracker_verilog_equals_the_model(params):
+@pytest.mark.parametrize("params, config", [
+    (TrackerParams(), FULL), (TrackerParams(max_age=14, fps=25.0), FULL),
+    (TrackerParams(), FULL.replace(half_disparities=True)),
+], ids=["defaults", "max-age-14-25fps", "half-pixel"])
+def test_the_tracker_verilog_equals_the_model(params, config):
     # Thousands of frames of a wandering lead vehicle with stray peaks, faults, losses and
-    # frames not reported, through the exported Verilog of the gap tracker: every output.
-    inputs = random_inputs(np.random.default_rng(7), 3000)
-    outputs = verilated.run_tracker(FULL, params, inputs, gaps=0.3, quiet=True)
-    expected = model_outputs(FULL, params, inputs)
+    # frames not reported, through the exported Verilog of the gap tracker: every output
+    # (with half_disparities, of disparity steps 0 … 192).
+    inputs = random_inputs(np.random.default_rng(7), 3000, config)
+    outputs = verilated.run_tracker(config, params, inputs, gaps=0.3, quiet=True)
+    expected = model_outputs(config, params, inputs)
     assert len(outputs) == len(expected)
     for k, ((got, latency), want) in enumerate(zip(outputs, expected)):
         assert got == want, k
-        assert latency == GapTracker(FULL, params).latency
+        assert latency == GapTracker(config, params).latency
     assert any(o["closing_speed_cms"] < 0 for o in expected)
