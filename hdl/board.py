@@ -7,7 +7,7 @@ from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
 from .camera_port import MIN_PIXEL_DIVISOR, CameraPort, camera_signature
-from .config import require_config, require_whole_pixels
+from .config import require_config
 from .core import CAMERAS, StereoCore
 from .result_line import ResultLine
 from .triplet_source import TripletSource
@@ -59,8 +59,7 @@ class BoardTop(wiring.Component):
 
     def __init__(self, config, *, test_images=None, baud_divisor=217,
                  pixel_divisor=MIN_PIXEL_DIVISOR):
-        # The result line prints whole-pixel disparities (ResultLine).
-        self._config = require_whole_pixels(require_config(config), "the board top")
+        self._config = require_config(config)
         if test_images is not None:
             shape = test_images[0].shape
             if shape != (config.height, config.width):

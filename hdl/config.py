@@ -7,7 +7,7 @@ two cannot drift apart.
 
 from dataclasses import asdict, dataclass, fields, replace
 
-__all__ = ["StereoConfig", "MAX_SIZE", "PRESETS", "require_config", "require_whole_pixels"]
+__all__ = ["StereoConfig", "MAX_SIZE", "PRESETS", "require_config"]
 
 #: Largest frame side the address counters are sized for.
 MAX_SIZE = 4096
@@ -265,11 +265,3 @@ def require_config(config):
         raise TypeError(f"Configuration must be a StereoConfig, not {config!r}")
     return config
 
-
-def require_whole_pixels(config, unit):
-    """What a unit that takes only the paper's whole-pixel disparities checks (``ValueError``
-    with ``half_disparities``)."""
-    if config.half_disparities:
-        raise ValueError(f"{unit} takes whole-pixel disparities only; half_disparities is not "
-                         "supported there yet")
-    return config

@@ -4,15 +4,16 @@ from amaranth.hdl import Array, Module, Mux, Signal
 from amaranth.lib import data, memory, stream, wiring
 from amaranth.lib.wiring import In, Out
 
-from .config import require_config, require_whole_pixels
+from .config import require_config
 from .matcher import FRAME_BITS
 from .post_filter import result_layout
 from .tables import DISTANCE_BITS
 
 __all__ = ["ResultLine", "KINDS", "field_digits", "line_program"]
 
-#: The numbers a line can show, in the order of their field index.
-FIELDS = ("frame", "nearest_disparity", "distance_cm", "peak_count")
+#: The numbers a line can show, in the order of their field index. ``nearest_disparity`` is the
+#: whole pixels of the peak, ``half_pixel`` its tenths with ``half_disparities`` (0 or 5).
+FIELDS = ("frame", "nearest_disparity", "distance_cm", "peak_count", "half_pixel")
 
 
 def field_digits(config):
@@ -22,6 +23,7 @@ def field_digits(config):
         "nearest_disparity": len(str(config.max_disparity)),
         "distance_cm": len(str((1 << DISTANCE_BITS) - 1)),
         "peak_count": len(str(config.width * config.height)),
+        "half_pixel": 1,
     }
 
 
@@ -34,7 +36,8 @@ def line_program(config, kind):
     ``(field, digits)`` for a number.
 
     With a vehicle (``found``), at the defaults (Dmax 96, 256 × 256): ``frame 001: d 42, 00457
-    cm, 00567 peaks``; without (``none``): ``frame 001: no vehicle``; for a frame a camera
+    cm, 00567 peaks`` (``d 42.5`` or ``d 42.0`` with ``half_disparities``); without
+    (``none``): ``frame 001: no vehicle``; for a frame a camera
     spoilt (``fault``): ``frame 001: camera fault``; each ends in CR LF. The frame number is
     the core's, modulo 256 (``frame 000`` follows ``frame 255``).
     """
@@ -45,7 +48,10 @@ def line_program(config, kind):
 
     tokens = list("frame ") + number("frame") + list(": ")
     if kind == "found":
-        tokens += (list("d ") + number("nearest_disparity") + list(", ") +
+        tokens += list("d ") + number("nearest_disparity")
+        if config.half_disparities:
+            tokens += list(".") + number("half_pixel")
+        tokens += (list(", ") +
                    number("distance_cm") + list(" cm, ") + number("peak_count") +
                    list(" peaks"))
     else:
@@ -81,7 +87,7 @@ class ResultLine(wiring.Component):
     """
 
     def __init__(self, config):
-        self._config = require_whole_pixels(require_config(config), "the result line")
+        self._config = require_config(config)
         super().__init__({
             "result": In(result_layout(config)),
             "done": In(1),
@@ -127,12 +133,16 @@ class ResultLine(wiring.Component):
                 with m.If(self.done):
                     m.d.sync += [
                         values[0].eq(self.frame),
-                        values[1].eq(self.result.nearest_disparity),
                         values[2].eq(self.result.distance_cm),
                         values[3].eq(self.result.peak_count),
                         pc.eq(Mux(self.fault, start["fault"],
                                   Mux(self.result.found, start["found"], start["none"]))),
                     ]
+                    step = self.result.nearest_disparity
+                    if c.half_disparities:       # steps of half a pixel: d.0 or d.5
+                        m.d.sync += [values[1].eq(step >> 1), values[4].eq(Mux(step[0], 5, 0))]
+                    else:
+                        m.d.sync += values[1].eq(step)
                     m.next = "TOKEN"
             with m.State("TOKEN"):
                 m.d.comb += self.busy.eq(1)

@@ -24,7 +24,10 @@ def result_line(config, frame, peak, distance_cm, fault=False):
         return f"frame {frame:03d}: camera fault\r\n"
     if not peak.found:
         return f"frame {frame:03d}: no vehicle\r\n"
-    return (f"frame {frame:03d}: d {peak.disparity:0{d_digits}d}, {distance_cm:05d} cm, "
+    d = f"{peak.disparity:0{d_digits}d}"
+    if config.half_disparities:          # the peak is a step of half a pixel
+        d = f"{peak.disparity // 2:0{d_digits}d}.{5 * (peak.disparity % 2)}"
+    return (f"frame {frame:03d}: d {d}, {distance_cm:05d} cm, "
             f"{peak.peak_count:0{p_digits}d} peaks\r\n")
 
 

@@ -48,6 +48,18 @@ def test_uart_lines_are_the_models_result(board_run):
     assert second == expected_line(BOARD, images, frame)[0]
 
 
+def test_uart_line_with_half_disparities():
+    # The line gives the peak in pixels, d.0 or d.5 (here 3.0: the vehicle is at d = 3.33).
+    config = BOARD.replace(half_disparities=True)
+    images = stored_triplet(config, DISTANCE_M)
+    board = BoardTop(config, test_images=images, baud_divisor=4)
+    text, leds = run_board(board, lines=1)
+    want, peak = expected_line(config, images, frame=1)
+    assert peak.found and text == want
+    assert f"d {peak.disparity // 2}.{5 * (peak.disparity % 2)}, " in text
+    assert leds == peak.disparity | (1 << (LED_COUNT - 1))     # the step, and found
+
+
 def test_leds_show_the_nearest_disparity_and_found(board_run):
     images, _, leds = board_run
     peak = run_model(BOARD, *images).peak

@@ -440,13 +440,3 @@ def test_a_verilator_build_without_a_compiler(capsys, monkeypatch, triplet, tmp_
     assert_fails(capsys, run, "g++ and make not found", "apt-get install g++ make",
                  "--backend numpy")
 
-
-@pytest.mark.parametrize("args", [
-    ["verilog", "--unit", "board"], ["synth", "--unit", "board"], ["build"],
-])
-def test_the_board_top_refuses_half_disparities(capsys, work, args):
-    # Its result line prints whole-pixel disparities.
-    out = ["-o", work / "x.v"] if args[0] == "verilog" else (
-        ["--out", work / "b"] if args[0] == "build" else ["--json", work / "r.json"])
-    assert_fails(capsys, [*args, "--half-disparities", "yes", *out],
-                 "the board top takes whole-pixel disparities only", progress=True)

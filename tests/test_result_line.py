@@ -22,8 +22,8 @@ def random_results(config, count, seed):
             "frame": 255 if extreme else int(rng.integers(256)),
             "found": found or extreme,
             "fault": k == 3 or (k > 3 and bool(rng.random() < 0.2)),  # spoilt: once, then maybe
-            "nearest_disparity": config.max_disparity if extreme else int(
-                rng.integers(config.max_disparity + 1)),
+            "nearest_disparity": config.max_step if extreme else int(
+                rng.integers(config.max_step + 1)),
             "distance_cm": 65535 if extreme else int(rng.integers(65536)),
             "peak_count": config.width * config.height if extreme else int(
                 rng.integers(config.width * config.height + 1)),
@@ -61,11 +61,14 @@ def send(config, results, stalls):
     return "".join(map(chr, received)), "".join(lines)
 
 
-@pytest.mark.parametrize("config", [SMALL, StereoConfig(), StereoConfig(width=640, height=480)],
-                         ids=["32x24", "256x256", "640x480"])
+@pytest.mark.parametrize("config", [SMALL, StereoConfig(), StereoConfig(width=640, height=480),
+                                    StereoConfig(half_disparities=True)],
+                         ids=["32x24", "256x256", "640x480", "256x256-half-pixel"])
 def test_lines_are_the_specified_text(config):
     got, want = send(config, random_results(config, 6, seed=config.width), stalls=False)
     assert got == want
+    if config.half_disparities:          # the largest step, 192: d 96.0; odd steps end in .5
+        assert "d 96.0, " in got and ".5, " in got
 
 
 def test_lines_survive_back_pressure():
@@ -75,7 +78,8 @@ def test_lines_survive_back_pressure():
 
 def test_field_widths_hold_the_largest_values():
     digits = field_digits(StereoConfig(width=640, height=480))
-    assert digits == {"frame": 3, "nearest_disparity": 2, "distance_cm": 5, "peak_count": 6}
+    assert digits == {"frame": 3, "nearest_disparity": 2, "distance_cm": 5, "peak_count": 6,
+                      "half_pixel": 1}
 
 
 def test_a_result_during_a_line_is_left_out():
