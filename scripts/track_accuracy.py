@@ -19,6 +19,10 @@ what was tried against the braking lag (the README's figures): the Kalman filter
 filter on a sub-pixel disparity, the centroid of the histogram over the peak's neighbours.
 
     python scripts/track_accuracy.py [--seeds 3] [--settle 15] [--sweep] [--alternatives]
+                                     [--preset paper|half]
+
+``--preset half`` measures the core with half-pixel disparities (docs/model.md §2.1): the Kalman
+filter takes the peaks in pixels, the fixed-point filter the core's steps.
 """
 
 import argparse
@@ -33,6 +37,8 @@ from trinocular.sim.sequence import Motion, render_sequence
 from trinocular.sim.track import Tracker, TrackerParams, track, track_fixed
 
 CONFIG = StereoConfig()
+#: ``--preset`` choices (``StereoConfig.preset``).
+PRESETS = ("paper", "half")
 SCENARIOS = {
     "approach 30 m, 5 m/s": (Motion("approach", 30.0, 5.0), 40),
     "approach 40 m, 10 m/s": (Motion("approach", 40.0, 10.0), 30),
@@ -53,19 +59,29 @@ def centroid(disparity, histogram):
     return float((np.arange(lo, hi + 1) * counts).sum() / counts.sum()), float(share)
 
 
-def measure(name, seed):
-    """(disparities, truths, sub-pixel centroids) of one scenario and seed."""
+def measure(name, seed, preset="paper"):
+    """(disparities, truths, sub-pixel centroids) of one scenario and seed; the disparities
+    are the core's steps (pixels in the paper's rule), the centroids in pixels."""
     from trinocular.sim.scene import SceneSpec
 
+    config = StereoConfig.preset(preset)
     motion, frames = SCENARIOS[name]
     disparities, truths, centroids = [], [], []
-    for _, scene in render_sequence(CONFIG, motion, frames, SceneSpec(seed=seed)):
-        result = api.run(CONFIG, scene.left, scene.center, scene.right, backend="numpy")
+    for _, scene in render_sequence(config, motion, frames, SceneSpec(seed=seed)):
+        result = api.run(config, scene.left, scene.center, scene.right, backend="numpy")
         disparities.append(result.nearest_disparity if result.found else None)
-        centroids.append(centroid(result.nearest_disparity, result.maps["histogram"])
-                         if result.found else (None, None))
+        if result.found:
+            x, share = centroid(result.nearest_disparity, result.maps["histogram"])
+            centroids.append((config.disparity_px(x), share))
+        else:
+            centroids.append((None, None))
         truths.append(scene.truth)
     return disparities, truths, centroids
+
+
+def in_pixels(steps, config):
+    """The core's steps as pixels, for the Kalman filter (None stays None)."""
+    return [None if s is None else config.disparity_px(s) for s in steps]
 
 
 class ConstantAcceleration(Tracker):
@@ -94,15 +110,16 @@ def speed_error(estimates, truths, settle):
                for e, t in list(zip(estimates, truths))[settle:])
 
 
-def alternatives(data, settle):
+def alternatives(data, settle, config):
     """Worst speed errors of the filters tried against the braking lag, per scenario."""
-    scale = CONFIG.distance_scale_m
+    scale = config.distance_scale_m
     ways = {
-        "kalman (the package's)": lambda d, c: track(d, scale),
-        "kalman, 6 m/s² allowed": lambda d, c: track(d, scale,
+        "kalman (the package's)": lambda d, c: track(in_pixels(d, config), scale),
+        "kalman, 6 m/s² allowed": lambda d, c: track(in_pixels(d, config), scale,
                                                     TrackerParams(sigma_accel_mps2=6.0)),
         "constant acceleration": lambda d, c: [
-            t.update(x) for t in [ConstantAcceleration(scale, TrackerParams())] for x in d],
+            t.update(x) for t in [ConstantAcceleration(scale, TrackerParams())]
+            for x in in_pixels(d, config)],
         "kalman on the centroid": lambda d, c: track([x for x, _ in c], scale,
                                                     TrackerParams(sigma_disparity_px=0.3)),
     }
@@ -123,10 +140,10 @@ def alternatives(data, settle):
           f"% of its count (10th to 90th percentile {low:.0f} to {high:.0f} %)")
 
 
-def figures(name, disparities, truths, params, settle, fixed=False):
+def figures(name, disparities, truths, params, settle, fixed=False, config=CONFIG):
     """The scenario's figures as a dict (see the module docstring)."""
-    estimates = (track_fixed(disparities, CONFIG, params) if fixed else
-                 track(disparities, CONFIG.distance_scale_m, params))
+    estimates = (track_fixed(disparities, config, params) if fixed else
+                 track(in_pixels(disparities, config), config.distance_scale_m, params))
     kind = SCENARIOS[name][0].kind
     pairs = list(zip(estimates, truths))
     if kind in ("approach", "braking"):
@@ -143,7 +160,7 @@ def figures(name, disparities, truths, params, settle, fixed=False):
                 "ttc_frames": sum(e.ttc_s is not None for e, _ in pairs)}
     if kind == "cut-in":
         enter = next(k for k, (_, t) in enumerate(pairs) if t["in_lane"])
-        scale = CONFIG.distance_scale_m
+        scale = config.distance_scale_m
         locked = next((k for k, (e, t) in enumerate(pairs) if k >= enter and
                        e.filtered_distance_m is not None and
                        abs(scale / e.filtered_distance_m - t["lead_disparity"]) <= 1), None)
@@ -166,10 +183,14 @@ def main():
     parser.add_argument("--sweep", action="store_true", help="also try other filter constants")
     parser.add_argument("--alternatives", action="store_true",
                         help="also measure the filters tried against the braking lag")
+    parser.add_argument("--preset", choices=PRESETS, default="paper",
+                        help="the core's configuration (default %(default)s)")
     args = parser.parse_args()
+    config = StereoConfig.preset(args.preset)
+    print(f"preset {args.preset}:")
     jobs = list(itertools.product(SCENARIOS, range(args.seeds)))
     with ProcessPoolExecutor(2) as pool:
-        data = dict(zip(jobs, pool.map(measure, *zip(*jobs))))
+        data = dict(zip(jobs, pool.map(measure, *zip(*jobs), [args.preset] * len(jobs))))
     candidates = [TrackerParams()]
     if args.sweep:
         candidates += [TrackerParams(sigma_disparity_px=sd, sigma_accel_mps2=sa)
@@ -180,7 +201,7 @@ def main():
         worst = {}
         for (name, seed), (disparities, truths, _) in data.items():
             for fixed in (False, True):
-                found = figures(name, disparities, truths, params, args.settle, fixed)
+                found = figures(name, disparities, truths, params, args.settle, fixed, config)
                 text = ", ".join(f"{k} {v:.3f}" if isinstance(v, float) else f"{k} {v}"
                                  for k, v in found.items())
                 print(f"  {name:24} seed {seed} {'fixed ' if fixed else 'kalman'}: {text}")
@@ -192,7 +213,7 @@ def main():
         for (name, key), by in worst.items():
             print(f"    {name:24} {key:24} {by[False]:8.3f} | {by[True]:8.3f}")
     if args.alternatives:
-        alternatives(data, args.settle)
+        alternatives(data, args.settle, config)
 
 
 if __name__ == "__main__":
