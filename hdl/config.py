@@ -264,4 +264,3 @@ def require_config(config):
     if not isinstance(config, StereoConfig):
         raise TypeError(f"Configuration must be a StereoConfig, not {config!r}")
     return config
-

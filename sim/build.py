@@ -30,10 +30,7 @@ def board_design(config, *, source="test", distance_m=TEST_DISTANCE_M):
     if source not in SOURCES:
         raise InputError(f"unknown source {source!r} (choose from {', '.join(SOURCES)})")
     images = stored_triplet(config, distance_m) if source == "test" else None
-    try:
-        board = BoardTop(config, test_images=images, baud_divisor=round(CLOCK_HZ / BAUD))
-    except ValueError as exc:          # a configuration the board top cannot take
-        raise InputError(str(exc)) from None
+    board = BoardTop(config, test_images=images, baud_divisor=round(CLOCK_HZ / BAUD))
     return ULX3SPlatform(), ULX3STop(board), images
 
 

@@ -14,7 +14,6 @@ from ..hdl.segment_filter import SegmentFilter
 from ..hdl.tables import gradient_table
 from ..hdl.thinning import Thinning
 from ..hdl.tracker import GapTracker
-from .result import InputError
 
 __all__ = ["UNITS", "make_unit", "ports_of", "to_verilog"]
 
@@ -36,12 +35,8 @@ UNITS = {
 
 
 def make_unit(name, config):
-    """The component ``name`` of :data:`UNITS` for ``config``; a configuration the unit cannot
-    build (e.g. ``half_disparities`` for the gap tracker) is an :class:`InputError`."""
-    try:
-        return UNITS[name](config)
-    except ValueError as exc:
-        raise InputError(str(exc)) from None
+    """The component ``name`` of :data:`UNITS` for ``config``."""
+    return UNITS[name](config)
 
 
 def ports_of(component):
