@@ -214,10 +214,15 @@ class TestSegmentFilter:
 
 # --- §4.3 matching -------------------------------------------------------------------------------
 
-def match_reference(right, center, left, dmax):
-    """Brute force from docs/model.md §2, one pixel and one disparity at a time."""
+def match_reference(right, center, left, dmax, half=False):
+    """Brute force from docs/model.md §2, one pixel and one disparity at a time; with ``half``
+    the half-pixel rule of §2.1 in steps: step ``2d`` is ``R(x−d) & C'(x) & L(x+d)``, step
+    ``2d+1`` is ``R(x−d) & C'(x) & L(x+d+1)``."""
     (rp, rn), (cp, cn), (lp, ln) = right, center, left
     h, w = cp.shape
+    # (step, right offset, left offset) of every disparity searched.
+    offsets = ([(s, s // 2, s - s // 2) for s in range(2 * dmax + 1)] if half else
+               [(d, d, d) for d in range(dmax + 1)])
 
     def wide(c, y, x):
         return any(0 <= x + k < w and c[y, x + k] for k in (-1, 0, 1))
@@ -225,35 +230,9 @@ def match_reference(right, center, left, dmax):
     disparity = np.full((h, w), -1, np.int16)
     multi = np.zeros((h, w), bool)
     for y, x in itertools.product(range(h), range(w)):
-        hits = [d for d in range(dmax + 1) if d <= x <= w - 1 - d and (
-            (rp[y, x - d] and wide(cp, y, x) and lp[y, x + d]) or
-            (rn[y, x - d] and wide(cn, y, x) and ln[y, x + d]))]
-        if hits:
-            disparity[y, x] = max(hits)
-            multi[y, x] = len(hits) > 1
-    return disparity, multi
-
-
-def half_match_reference(right, center, left, dmax):
-    """Brute force of the half-pixel rule (docs/model.md §2), in steps of half a pixel: step
-    ``2d`` is ``R(x−d) & C'(x) & L(x+d)``, step ``2d+1`` is ``R(x−d) & C'(x) & L(x+d+1)``."""
-    (rp, rn), (cp, cn), (lp, ln) = right, center, left
-    h, w = cp.shape
-
-    def wide(c, y, x):
-        return any(0 <= x + k < w and c[y, x + k] for k in (-1, 0, 1))
-
-    disparity = np.full((h, w), -1, np.int16)
-    multi = np.zeros((h, w), bool)
-    for y, x in itertools.product(range(h), range(w)):
-        hits = []
-        for d in range(dmax + 1):
-            for step, reach in ((2 * d, d), (2 * d + 1, d + 1)):
-                if step > 2 * dmax or not (x - d >= 0 and x + reach <= w - 1):
-                    continue
-                if ((rp[y, x - d] and wide(cp, y, x) and lp[y, x + reach]) or
-                        (rn[y, x - d] and wide(cn, y, x) and ln[y, x + reach])):
-                    hits.append(step)
+        hits = [s for s, a, b in offsets if a <= x <= w - 1 - b and (
+            (rp[y, x - a] and wide(cp, y, x) and lp[y, x + b]) or
+            (rn[y, x - a] and wide(cn, y, x) and ln[y, x + b]))]
         if hits:
             disparity[y, x] = max(hits)
             multi[y, x] = len(hits) > 1
@@ -281,7 +260,7 @@ class TestMatch:
         rng = np.random.default_rng(8)
         maps = [tuple(rng.random((8, 24)) < 0.3 for _ in range(2)) for _ in range(3)]
         disparity, multi = model.match(*maps, cfg)
-        ref_d, ref_m = half_match_reference(*maps, cfg.max_disparity)
+        ref_d, ref_m = match_reference(*maps, cfg.max_disparity, half=True)
         np.testing.assert_array_equal(disparity, ref_d)
         np.testing.assert_array_equal(multi, ref_m)
         assert (disparity % 2 == 1).sum() > 10 and multi.sum() > 0   # odd steps are there

@@ -90,22 +90,14 @@ def test_params_are_checked(bad):
         TrackerParams(**bad)
 
 
-def test_approach_speed_and_ttc_converge():
-    estimates, truths = run_sequence(Motion("approach", 30.0, 5.0), 30)
-    for k, (e, t) in enumerate(zip(estimates, truths)):
-        if k < SETTLE:
-            continue
-        assert e.speed_mps == pytest.approx(t["true_speed_mps"], abs=SPEED_TOL_MPS), k
-        true_ttc = t["true_distance_m"] / t["true_speed_mps"]
-        assert e.ttc_s == pytest.approx(true_ttc, rel=TTC_TOL), k
-
-
-def test_approach_with_half_pixel_disparities():
-    # The half preset's results, in pixels (x.5 among them), tracked by the same filter: the
-    # same tolerances hold.
+@pytest.mark.parametrize("preset", ["paper", "half"])
+def test_approach_speed_and_ttc_converge(preset):
+    # With the half preset the results come in pixels, x.5 among them, tracked by the same
+    # filter: the same tolerances hold.
     estimates, truths = run_sequence(Motion("approach", 30.0, 5.0), 30,
-                                     config=StereoConfig.preset("half"))
-    assert any(e.disparity is not None and e.disparity % 1 == 0.5 for e in estimates)
+                                     config=StereoConfig.preset(preset))
+    if preset == "half":
+        assert any(e.disparity is not None and e.disparity % 1 == 0.5 for e in estimates)
     for k, (e, t) in enumerate(zip(estimates, truths)):
         if k < SETTLE:
             continue
