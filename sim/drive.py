@@ -368,6 +368,18 @@ def _reported(map_starts, done_at, resets):
     return kept
 
 
+async def _start_together(ctx, done, n, ready):
+    """A camera testbench's wait before frame ``n``: until all three have sent frame ``n − 1``
+    (``done`` counts each camera's frames) and ``ready`` is high, so that the three cameras
+    begin it together, as synchronised cameras do, and each one's ``n``-th frame belongs to the
+    same start. (A camera that looked at ``ready`` alone, a cycle after another had begun, could
+    send its frame ``n`` while the others sent ``n + 1``.)"""
+    while min(done) < n:
+        await ctx.tick()
+    if not ctx.get(ready):
+        await ctx.tick().until(ready)
+
+
 def run_core(config, triplets, *, gaps=0.0, stalls=0.0, seed=0, wait_ready=True, features=False,
              vcd=None, progress=None, max_cycles=None, streams=None, slot_cycles=0,
              offsets=None, resets=(), events=None):
@@ -434,6 +446,7 @@ def run_core(config, triplets, *, gaps=0.0, stalls=0.0, seed=0, wait_ready=True,
     sent = []
     pixel_log, histograms, results, map_ends = [], [], [], []
     feature_log = {camera: {port: [] for port in FEATURE_PORTS} for camera in CAMERAS}
+    done = [0] * len(CAMERAS)      # frames each camera has sent
 
     def producer(k, camera):
         port = getattr(core, camera)
@@ -451,11 +464,12 @@ def run_core(config, triplets, *, gaps=0.0, stalls=0.0, seed=0, wait_ready=True,
                     await stream_put(ctx, port, elements, pattern)
                     now += len(elements) + int(pattern[:len(elements)].sum())
             for n, triplet in enumerate(triplets if streams is None else ()):
-                if wait_ready and not ctx.get(core.ready):
-                    await ctx.tick().until(core.ready)
+                if wait_ready:
+                    await _start_together(ctx, done, n, core.ready)
                 elements = raster(triplet[k], layout_in)
                 await stream_put(ctx, port, elements,
                                  camera_gaps(len(elements), gaps, seed, n, k))
+                done[k] += 1
             sent.append(camera)
         return run
 
@@ -613,6 +627,7 @@ def run_matcher(config, frames, *, gaps=0.0, stalls=0.0, seed=0, delays=None):
     events = {"busy": [], "out": []}
     clock = [0]
     sent = []
+    done = [0] * len(CAMERAS)      # frames each camera has sent
 
     def producer(k, camera):
         port = getattr(dut, camera)
@@ -621,11 +636,12 @@ def run_matcher(config, frames, *, gaps=0.0, stalls=0.0, seed=0, delays=None):
             if delays is not None and delays[camera]:
                 await ctx.tick().repeat(delays[camera])
             for n, frame in enumerate(frames):
-                if delays is None and not ctx.get(dut.ready):
-                    await ctx.tick().until(dut.ready)
+                if delays is None:
+                    await _start_together(ctx, done, n, dut.ready)
                 elements = raster(_packed(frame[camera]), layout_in)
                 await stream_put(ctx, port, elements,
                                  camera_gaps(len(elements), gaps, seed, n, k))
+                done[k] += 1
             sent.append(camera)
         return run
 

@@ -68,6 +68,20 @@ def test_equals_the_model_on_images(small_images, kind):
     assert (taken[0][1] >= 0).sum() > 10
 
 
+@pytest.mark.parametrize("seed", range(4))
+def test_overlapping_frames_of_cameras_at_different_paces(seed):
+    # One row a group, frames overlapping, each camera with gaps of its own: a camera ends a
+    # frame well before another. Each frame taken is every camera's frame of that start (the
+    # test driver starts the three together, as synchronised cameras do), matched exactly.
+    config = StereoConfig(width=16, height=5, max_disparity=2, lanes=1, min_disparity=0,
+                          overlap_frames=True)
+    rng = np.random.default_rng(seed)
+    frames = [random_frame(config, rng, 0.3) for _ in range(4)]
+    taken, _, _ = run_matcher(config, frames, gaps=0.1, seed=seed)
+    assert len(taken) >= 2
+    assert_matches(config, frames, taken)
+
+
 def test_road_scene_matches_at_the_vehicle_disparity(small_images):
     # The crop's vehicle is 30 m away: d = 6.4; most matched pixels say 6.
     frames = [image_frame(small_images["road"])]
