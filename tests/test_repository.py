@@ -56,7 +56,7 @@ def test_every_link_leads_inside_the_project(page):
 
 def test_nothing_points_outside_the_repository():
     # A clone has no design brief and no folder beside it; the issue tracker is not the docs.
-    outside = re.compile(r"DESIGN\.md|\.\./shared|shared/seed|shared/data")
+    outside = re.compile(r"DESIGN\.md|\.\./shared|shared/(seed|data)")
     issue = re.compile(r"(?i)\bissues? #?\d+\b|\b[\w.-]+/[\w.-]+#\d+(?![\w-])")
     for path in project_files(TEXT):
         if path == Path(__file__):
