@@ -25,6 +25,7 @@ import sys
 from concurrent.futures import ProcessPoolExecutor
 
 from trinocular.hdl.config import StereoConfig
+from trinocular.sim.evaluate import TUNING_SEEDS
 from trinocular.sim.model import nearest_peak, run_model, window_histogram
 from trinocular.sim.scene import SceneSpec, render_scene
 
@@ -45,7 +46,9 @@ def histogram_of(job):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seeds", type=int, default=6, help="tuning seeds 0 … N−1 (default 6)")
+    parser.add_argument("--seeds", type=int, default=len(TUNING_SEEDS),
+                        help="tuning seeds 0 … N−1 (default %(default)s, "
+                             "trinocular.sim.evaluate.TUNING_SEEDS)")
     parser.add_argument("--thresholds", default="8,12,16,24",
                         help="comma-separated histogram thresholds (default 8,12,16,24)")
     parser.add_argument("--windows", default="1",

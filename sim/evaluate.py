@@ -372,8 +372,8 @@ def _summary(config, cases, tsukuba, dense=None, half=None, empty=None):
         if half:
             near = [c for c in half if c.distance <= 60]
             ok = sum(c.within_quantisation for c in near)
-            lines.append(f"- The same scenes with half-pixel disparities (`--half-disparities "
-                         f"yes`, docs/model.md §2.1, {_rule_defaults(half_config(config))}): "
+            lines.append(f"- The same scenes with half-pixel disparities (`--preset half`, "
+                         f"docs/model.md §2.1, {_rule_defaults(half_config(config))}): "
                          f"**{ok} of {len(near)} ({100 * ok / len(near):.1f} %)**.")
     if empty:
         lines.append("- Vehicle-free scenes of those seeds, false detections: " + ", ".join(

@@ -49,17 +49,19 @@ def prepare_tool(say, command):
     name = Path(command).name
     start = time.monotonic()
     lines = []
+    compiling = False
     with subprocess.Popen([command, "--version"], stdout=subprocess.DEVNULL,
                           stderr=subprocess.PIPE, text=True) as proc:
         for line in proc.stderr:
             lines.append(line)
             if line.startswith(_YOWASP_COMPILING):
+                compiling = True
                 say(f"compiling {name} for this machine, once (up to a minute; YoWASP keeps "
                     "it in its cache, YOWASP_CACHE_DIR or ~/.cache/YoWASP)")
     if proc.returncode != 0:
         raise InputError(f"{name} --version failed (exit {proc.returncode}): "
                          f"{_last_line(''.join(lines))}")
-    if any(line.startswith(_YOWASP_COMPILING) for line in lines):
+    if compiling:
         say(f"{name} compiled in {time.monotonic() - start:.0f} s")
 
 

@@ -24,16 +24,12 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["WINDOW", "CITATION", "shipped_folder", "default_folder", "is_set", "files", "load",
+__all__ = ["WINDOW", "shipped_folder", "default_folder", "is_set", "files", "load",
            "triplet"]
 
 #: The 256 × 256 window cut out of every view (a common translation keeps the disparities):
 #: rows 16…271, columns 64…319.
 WINDOW = (slice(16, 272), slice(64, 320))
-#: What Middlebury asks users of the set to cite.
-CITATION = ("D. Scharstein and R. Szeliski, \"A taxonomy and evaluation of dense two-frame "
-            "stereo correspondence algorithms\", IJCV 47(1/2/3):7–42, 2002; images from the "
-            "University of Tsukuba multiview database (Nakamura, Ohta et al.)")
 #: File stem → the extensions it is looked for with, the shipped one first.
 _STEMS = {**{c: (f"scene1.row3.col{c}", (".png", ".ppm")) for c in range(1, 6)},
           "truth": ("truedisp.row3.col3", (".png", ".pgm"))}
