@@ -182,8 +182,8 @@ class PostFilter(wiring.Component):
         # besides the newest key is prepared in registers a stage earlier (the timing path).
         scan_add, scan_sub, scan_key = (bins.read_port() for _ in range(3))
         # (The scan stops when the candidate reaches min_disparity >= 0: d1 >= -2, d0 >= -3.)
-        j = Signal(range(-w - 3, dmax + 1))      # stage 0: the bin added
-        d0 = Signal(range(-3, dmax + w + 1))     # j + w
+        j = Signal(range(-w - 3, dmax + 2))      # stage 0: the bin added
+        d0 = Signal(range(-w - 3, dmax + w + 1))  # j + w
         far = Signal(range(-3, dmax + 2 * w + 2))  # j + 2w + 1
         add_ok = Signal()                        # stage 1: which of the reads are in 0 … Dmax
         sub_ok = Signal()
@@ -204,14 +204,19 @@ class PostFilter(wiring.Component):
         found = Signal()
         best = Signal(range(dmax + 1))
         best_count = Signal(count_shape)
-        probe = Signal(range(-w - 2, dmax + 1))  # locate: the bin being read,
         looked_at = Signal(range(-w - 1, dmax + 1))  # the bin read in the cycle before
         looking = Signal()                       # (`looked_at` is one)
         at_high = Signal()                       # looked_at == high, and
-        at_low = Signal()                        # looked_at <= low, from `probe` (timing)
+        at_low = Signal()                        # looked_at <= low, from `d0` (timing)
         high = Signal(range(dmax + 1))           # from this one
         low = Signal(range(dmax + 1))            # down to this one
         readout = Signal(range(dmax + 2))
+        # Each read port's address is one register in every state, so that no multiplexer
+        # stands between the state and the bins (193 of them in LUT RAM with half disparities:
+        # the read is the longest path): scan_add reads `j` (the bin added while scanning,
+        # the bin read out after), scan_sub `far`, scan_key `d0` (the key while scanning, the
+        # bin probed while locating).
+        m.d.comb += [scan_add.addr.eq(j), scan_sub.addr.eq(far), scan_key.addr.eq(d0)]
 
         bin_out = Signal()                       # read-out: scan_add is reading a bin
         bin_out_first = Signal()
@@ -244,8 +249,7 @@ class PostFilter(wiring.Component):
                     m.next = "SCAN"
 
             with m.State("SCAN"):
-                m.d.comb += [self.busy.eq(1), scan_add.addr.eq(j), scan_sub.addr.eq(far),
-                             scan_key.addr.eq(d0)]
+                m.d.comb += self.busy.eq(1)
                 # The next candidate is d1 + 1; its tests compare d1 with constants.
                 m.d.sync += [j.eq(j - 1), d0.eq(d0 - 1), far.eq(far - 1), d1.eq(d0),
                              candidate.eq(d1 + 1),
@@ -269,18 +273,18 @@ class PostFilter(wiring.Component):
                           candidate_ok)
                 with m.If(passes):
                     m.d.sync += [found.eq(1), peak.eq(candidate), peak_count.eq(keys[1].hw),
-                                 probe.eq(probe_start), high.eq(probe_start),
+                                 d0.eq(probe_start), high.eq(probe_start),
                                  low.eq(probe_end), best_count.eq(0), looking.eq(0)]
                     m.next = "LOCATE"
                 with m.Elif(scan_over):
                     m.next = "RESULT"
 
             with m.State("LOCATE"):
-                # `probe` is read (scan_key, synchronous); the bin read in the cycle before,
+                # `d0` is read (scan_key, synchronous); the bin read in the cycle before,
                 # `looked_at`, is compared.
-                m.d.comb += [self.busy.eq(1), scan_key.addr.eq(probe)]
-                m.d.sync += [probe.eq(probe - 1), looked_at.eq(probe), looking.eq(1),
-                             at_high.eq(probe == high), at_low.eq(probe <= low)]
+                m.d.comb += self.busy.eq(1)
+                m.d.sync += [d0.eq(d0 - 1), looked_at.eq(d0), looking.eq(1),
+                             at_high.eq(d0 == high), at_low.eq(d0 <= low)]
                 with m.If(looking):
                     # Strictly greater replaces: on ties the first seen, the nearest, stays.
                     with m.If(at_high | (scan_key.data > best_count)):
@@ -297,16 +301,17 @@ class PostFilter(wiring.Component):
                     self.result.distance_cm.eq(Mux(found, distance_port.data, 0)),
                     self.done.eq(1),
                     readout.eq(0),
+                    j.eq(0),
                 ]
                 m.next = "READOUT"
 
             with m.State("READOUT"):
                 # Each bin is read (scan_add, synchronous) and cleared in the same cycle; its
                 # count leaves on `histogram` two cycles later.
-                m.d.comb += [self.busy.eq(1), scan_add.addr.eq(readout),
+                m.d.comb += [self.busy.eq(1),
                              write.addr.eq(readout), write.data.eq(0), write.en.eq(1)]
                 m.d.sync += [bin_out.eq(1), bin_out_first.eq(readout == 0),
-                             readout.eq(readout + 1)]
+                             readout.eq(readout + 1), j.eq(j + 1)]
                 with m.If(readout == dmax):
                     m.next = "COUNT"
         return m
