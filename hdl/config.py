@@ -41,10 +41,10 @@ class StereoConfig:
         column.
     half_disparities : bool
         Beyond the paper: match the odd separations of the left and right edges too, so that
-        disparities come in half pixels, ``0, ½, 1, … Dmax`` (default False, the paper's whole
-        pixels). Disparity maps, histogram bins, ``min_disparity``'s bin and the peak are then
-        in *steps* of half a pixel (:attr:`steps_per_pixel`); docs/model.md §2 states the
-        rule.
+        disparities come in half pixels, ``0, ½, 1, … Dmax`` (default True; False is the
+        paper's whole pixels, the ``paper`` preset). Disparity maps, histogram bins,
+        ``min_disparity``'s bin and the peak are then in *steps* of half a pixel
+        (:attr:`steps_per_pixel`); docs/model.md §2 states the rule.
     lanes : int
         Image rows matched in parallel per polarity: the paper's 8 gates each for positive and
         negative edges (§4.3, default 8). ``height`` must be a multiple of it.
@@ -80,7 +80,8 @@ class StereoConfig:
         example one shift distance"; default 1).
     histogram_threshold : int
         A peak of the windowed histogram must hold more than this many pixels to be an object
-        (§4.1, figure 2).
+        (§4.1, figure 2; default 20, chosen for half-pixel disparities; the ``paper`` preset's
+        12 for whole pixels).
     min_disparity : int
         Smallest disparity, in pixels, the peak search considers; below it objects are
         "beyond range".
@@ -108,7 +109,7 @@ class StereoConfig:
     width: int = 256
     height: int = 256
     max_disparity: int = 96
-    half_disparities: bool = False
+    half_disparities: bool = True
     lanes: int = 8
     parallel_disparities: int = 1
     overlap_frames: bool = False
@@ -118,7 +119,7 @@ class StereoConfig:
     ratio_scale: int = 32
     segment_min_pixels: int = 4
     histogram_window: int = 1
-    histogram_threshold: int = 12
+    histogram_threshold: int = 20
     min_disparity: int = 2
     roi: tuple[int, int, int, int] | None = None
     lane_half_width_m: float | None = 1.5
@@ -249,13 +250,15 @@ class StereoConfig:
         return cls(**data)
 
 
-#: Named sets of fields over the defaults. ``paper``: the paper's rules, the defaults
-#: themselves. ``half``: half-pixel disparities (docs/model.md §2.1) with the post-filter
-#: threshold chosen for them on the tuning seeds (``scripts/sweep_defaults.py
-#: --half-disparities --every-metre``: window ±1 step, threshold 20).
+#: Named sets of fields over the defaults, each stating every field in which they differ.
+#: ``half``: half-pixel disparities (docs/model.md §2.1) with the post-filter threshold chosen
+#: for them on the tuning seeds (``scripts/sweep_defaults.py --every-metre``: window ±1 step,
+#: threshold 20): the defaults, chosen by docs/results/evaluation.md (lead vehicle found within
+#: ±1 px in 99.7 % of the scenes against the paper rule's 89.5 %). ``paper``: the paper's rules,
+#: whole-pixel disparities, with the threshold chosen for them (12).
 PRESETS = {
-    "paper": {},
     "half": {"half_disparities": True, "histogram_threshold": 20},
+    "paper": {"half_disparities": False, "histogram_threshold": 12},
 }
 
 

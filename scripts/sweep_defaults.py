@@ -11,11 +11,12 @@ histograms. Prints, per threshold and window, how many vehicle scenes were detec
 vehicle.
 
     python scripts/sweep_defaults.py [--seeds N] [--thresholds 8,12,16,24] [--windows 1]
-                                     [--half-disparities] [--every-metre]
+                                     [--preset half|paper] [--every-metre]
 
 ``--every-metre`` puts the lead vehicle at every metre from 5 to 60 m instead of the seven
-distances of the original sweep (the parity blind spot lies between them); ``--half-disparities``
-sweeps the half-pixel rule (docs/model.md §2.1), whose windows count half-pixel steps.
+distances of the original sweep (the parity blind spot lies between them); ``--preset`` picks the
+rule swept: ``half`` (the default, half-pixel disparities, docs/model.md §2.1, whose windows
+count half-pixel steps) or ``paper`` (whole pixels).
 """
 
 import argparse
@@ -24,7 +25,7 @@ import os
 import sys
 from concurrent.futures import ProcessPoolExecutor
 
-from trinocular.hdl.config import StereoConfig
+from trinocular.hdl.config import PRESETS, StereoConfig
 from trinocular.sim.evaluate import TUNING_SEEDS
 from trinocular.sim.model import nearest_peak, run_model, window_histogram
 from trinocular.sim.scene import SceneSpec, render_scene
@@ -53,15 +54,16 @@ def main():
                         help="comma-separated histogram thresholds (default 8,12,16,24)")
     parser.add_argument("--windows", default="1",
                         help="comma-separated histogram windows, in disparity steps (default 1)")
-    parser.add_argument("--half-disparities", action="store_true",
-                        help="the half-pixel rule (default: the paper's whole pixels)")
+    parser.add_argument("--preset", choices=list(PRESETS), default="half",
+                        help="the rule swept: half (half-pixel disparities) or paper (whole "
+                             "pixels) (default %(default)s)")
     parser.add_argument("--every-metre", action="store_true",
                         help="lead vehicle at every metre from 5 to 60 m")
     args = parser.parse_args()
     thresholds = [int(t) for t in args.thresholds.split(",")]
     windows = [int(w) for w in args.windows.split(",")]
 
-    base = StereoConfig(half_disparities=args.half_disparities)
+    base = StereoConfig.preset(args.preset)
     configs = {(w, t): base.replace(histogram_window=w, histogram_threshold=t)
                for w in windows for t in thresholds}
     distances = DENSE if args.every_metre else DISTANCES
@@ -89,7 +91,7 @@ def main():
                 cell[1] += 1
     print(file=sys.stderr)
 
-    rule = "half-pixel" if args.half_disparities else "paper's whole-pixel"
+    rule = "half-pixel" if base.half_disparities else "paper's whole-pixel"
     print(f"{len(specs)} scenes, the {rule} rule ({args.seeds} tuning seeds, with/without a "
           "next-lane vehicle at 25 m); detected within ±1 px of disparity / scenes:")
     keys = list(configs)

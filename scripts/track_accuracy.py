@@ -19,10 +19,11 @@ what was tried against the braking lag (the README's figures): the Kalman filter
 filter on a sub-pixel disparity, the centroid of the histogram over the peak's neighbours.
 
     python scripts/track_accuracy.py [--seeds 3] [--settle 15] [--sweep] [--alternatives]
-                                     [--preset paper|half]
+                                     [--preset half|paper]
 
-``--preset half`` measures the core with half-pixel disparities (docs/model.md §2.1): the Kalman
-filter takes the peaks in pixels, the fixed-point filter the core's steps.
+``--preset`` picks the core's configuration: ``half`` (the defaults, half-pixel disparities,
+docs/model.md §2.1: the Kalman filter takes the peaks in pixels, the fixed-point filter the
+core's steps) or ``paper`` (whole pixels).
 """
 
 import argparse
@@ -31,14 +32,12 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
-from trinocular.hdl.config import StereoConfig
+from trinocular.hdl.config import PRESETS, StereoConfig
 from trinocular.sim import api
 from trinocular.sim.sequence import Motion, render_sequence
 from trinocular.sim.track import Tracker, TrackerParams, track, track_fixed
 
 CONFIG = StereoConfig()
-#: ``--preset`` choices (``StereoConfig.preset``).
-PRESETS = ("paper", "half")
 SCENARIOS = {
     "approach 30 m, 5 m/s": (Motion("approach", 30.0, 5.0), 40),
     "approach 40 m, 10 m/s": (Motion("approach", 40.0, 10.0), 30),
@@ -59,7 +58,7 @@ def centroid(disparity, histogram):
     return float((np.arange(lo, hi + 1) * counts).sum() / counts.sum()), float(share)
 
 
-def measure(name, seed, preset="paper"):
+def measure(name, seed, preset="half"):
     """(disparities, truths, sub-pixel centroids) of one scenario and seed; the disparities
     are the core's steps (pixels in the paper's rule), the centroids in pixels."""
     from trinocular.sim.scene import SceneSpec
@@ -69,9 +68,9 @@ def measure(name, seed, preset="paper"):
     disparities, truths, centroids = [], [], []
     for _, scene in render_sequence(config, motion, frames, SceneSpec(seed=seed)):
         result = api.run(config, scene.left, scene.center, scene.right, backend="numpy")
-        disparities.append(result.nearest_disparity if result.found else None)
+        disparities.append(result.nearest_step if result.found else None)
         if result.found:
-            x, share = centroid(result.nearest_disparity, result.maps["histogram"])
+            x, share = centroid(result.nearest_step, result.maps["histogram"])
             centroids.append((config.disparity_px(x), share))
         else:
             centroids.append((None, None))
@@ -183,7 +182,7 @@ def main():
     parser.add_argument("--sweep", action="store_true", help="also try other filter constants")
     parser.add_argument("--alternatives", action="store_true",
                         help="also measure the filters tried against the braking lag")
-    parser.add_argument("--preset", choices=PRESETS, default="paper",
+    parser.add_argument("--preset", choices=list(PRESETS), default="half",
                         help="the core's configuration (default %(default)s)")
     args = parser.parse_args()
     config = StereoConfig.preset(args.preset)

@@ -22,7 +22,7 @@ def _result(config, backend, maps, peak, extra):
         config=config,
         backend=backend,
         maps=maps,
-        nearest_disparity=peak.disparity,
+        nearest_step=peak.disparity,
         found=peak.found,
         peak_count=peak.peak_count,
         distance_cm=int(distance_table(config)[peak.disparity]) if peak.found else 0,
@@ -87,7 +87,7 @@ def _from_frame(config, backend, frame):
     r = frame["result"]
     extra = {"stages_in_gateware": list(GATEWARE_STAGES), "cycles": frame["cycles"]}
     return StereoResult(config=config, backend=backend, maps=maps,
-                        nearest_disparity=r["nearest_disparity"], found=r["found"],
+                        nearest_step=r["nearest_disparity"], found=r["found"],
                         peak_count=r["peak_count"], distance_cm=r["distance_cm"],
                         fault=frame["fault"], extra=extra)
 

@@ -89,10 +89,11 @@ def _parse_roi(text):
 
 def _add_config_flags(parser):
     group = parser.add_argument_group("configuration (defaults as StereoConfig)")
-    group.add_argument("--preset", choices=list(PRESETS), default="paper",
-                       help="a named set of the fields below, which flags then override: paper "
-                            "(the paper's rules, the defaults) or half (half-pixel disparities "
-                            "and the threshold chosen for them) (default %(default)s)")
+    group.add_argument("--preset", choices=list(PRESETS), default="half",
+                       help="a named set of the fields below, which flags then override: half "
+                            "(half-pixel disparities and the threshold chosen for them, the "
+                            "defaults) or paper (the paper's rules: whole pixels, threshold 12) "
+                            "(default %(default)s)")
     defaults = StereoConfig()
     for f in fields(StereoConfig):
         default = getattr(defaults, f.name)
@@ -109,7 +110,7 @@ def _config_overrides(args):
     """The fields ``--preset`` sets, and over them those given as flags."""
     fields_given = {k[len("config_"):]: v for k, v in vars(args).items()
                     if k.startswith("config_")}
-    return {**PRESETS[getattr(args, "preset", "paper")], **fields_given}
+    return {**PRESETS[getattr(args, "preset", "half")], **fields_given}
 
 
 def _make_config(args, **base):
@@ -201,7 +202,7 @@ def _check_out_dir(path, flag="--out"):
 def _describe(result):
     if not result.found:
         return "nothing found"
-    return (f"d = {result.nearest_disparity_px:g} px -> {result.distance_m:.2f} m "
+    return (f"d = {result.nearest_disparity:g} px -> {result.distance_m:.2f} m "
             f"(peak of {result.peak_count} pixels)")
 
 

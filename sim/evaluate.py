@@ -372,7 +372,8 @@ def _summary(config, cases, tsukuba, dense=None, half=None, empty=None):
         if half:
             near = [c for c in half if c.distance <= 60]
             ok = sum(c.within_quantisation for c in near)
-            lines.append(f"- The same scenes with half-pixel disparities (`--preset half`, "
+            lines.append(f"- The same scenes with half-pixel disparities (the default, "
+                         f"`--preset half`, "
                          f"docs/model.md §2.1, {_rule_defaults(half_config(config))}): "
                          f"**{ok} of {len(near)} ({100 * ok / len(near):.1f} %)**.")
     if empty:
@@ -582,7 +583,7 @@ def _confirm_on_verilator(config, specs):
         reference = model.run_model(config, scene.left, scene.center, scene.right)
         result = run_verilator(config, scene.left, scene.center, scene.right)
         same = all(np.array_equal(result.maps[k], reference.maps[k]) for k in reference.maps)
-        same &= (result.found, result.nearest_disparity, result.peak_count,
+        same &= (result.found, result.nearest_step, result.peak_count,
                  result.distance_cm) == (reference.peak.found, reference.peak.disparity,
                                          reference.peak.peak_count, reference.distance_cm)
         confirmed += same
@@ -594,7 +595,9 @@ def evaluate(out_dir, *, quick=False, seeds=None, data_dir=None, verilator=True)
 
     Returns a dictionary of the headline figures (for tests and callers).
     """
-    config = StereoConfig()
+    # The paper's rule is the base of every table; the half-pixel rule (half_config), the
+    # default, stands beside it.
+    config = StereoConfig.preset("paper")
     # Read first: a bad file in the data folder fails the command before the sweep, not after.
     data_dir = Path(data_dir) if data_dir else None
     images = None
@@ -627,9 +630,11 @@ def evaluate(out_dir, *, quick=False, seeds=None, data_dir=None, verilator=True)
         "",
         f"Written by `trinocular evaluate{' --quick' if quick else ''}` "
         f"({'a small subset, as CI runs it' if quick else 'the full sweep'}); every figure "
-        "below is computed in that run. Default configuration (256 × 256, Dmax 96, B = 0.30 m, "
-        "f = 640 px, Z = 192 m / d). The sweeps use the numpy model, bit-exact with the "
-        "gateware.",
+        "below is computed in that run. The tables are of the paper's rule (`--preset paper`: "
+        "256 × 256, Dmax 96, whole-pixel disparities, threshold 12, B = 0.30 m, f = 640 px, "
+        "Z = 192 m / d); the default, half-pixel disparities (`--preset half`), stands beside "
+        "it where named, chosen by the first two lines of the summary. The sweeps use the "
+        "numpy model, bit-exact with the gateware.",
         "",
         "## Summary",
         "",

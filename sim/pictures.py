@@ -114,13 +114,13 @@ def write_pictures(out_dir, center_image, result):
     """Write ``disparity.png``, ``edges.png`` and ``histogram.png`` for a `StereoResult`."""
     out = Path(out_dir)
     config = result.config
-    distance = (f"{result.distance_m:.1f} m (d={result.nearest_disparity_px:g} px)"
+    distance = (f"{result.distance_m:.1f} m (d={result.nearest_disparity:g} px)"
                 if result.found else "nothing found")
     disparity_picture(center_image, result.maps["disparity"], config, out / "disparity.png",
                       title=f"{result.backend}: nearest object {distance}")
     edges_picture(center_image, result.maps, out / "edges.png")
     histogram_picture(result.maps["histogram"], result.maps["windowed_histogram"], config,
-                      result.nearest_disparity, result.found, out / "histogram.png")
+                      result.nearest_step, result.found, out / "histogram.png")
 
 
 def track_picture(rows, path, title=None):

@@ -83,10 +83,11 @@ class StereoResult:
         Name of the backend that produced it.
     maps : dict
         Every map of :data:`MAP_DTYPES`, as numpy arrays of those dtypes.
-    nearest_disparity, found, peak_count : int, bool, int
+    nearest_step, found, peak_count : int, bool, int
         The post filter's output (§4.1): nearest peak, whether there is one, its ``Hw`` value.
-        The peak is a disparity step, as the core outputs it: pixels in the paper's rule, half
-        pixels with ``half_disparities`` (:attr:`nearest_disparity_px`).
+        The peak is a disparity step, as the core outputs it (its port ``nearest_disparity``):
+        half pixels with ``half_disparities`` (the defaults), pixels in the paper's rule;
+        :attr:`nearest_disparity` gives it in pixels.
     distance_cm : int
         The distance-table value for the peak (0 when nothing is found).
     fault : bool
@@ -100,7 +101,7 @@ class StereoResult:
     config: StereoConfig
     backend: str
     maps: dict
-    nearest_disparity: int
+    nearest_step: int
     found: bool
     peak_count: int
     distance_cm: int
@@ -108,14 +109,15 @@ class StereoResult:
     extra: dict = field(default_factory=dict)
 
     @property
-    def nearest_disparity_px(self):
-        """The nearest peak in pixels (``x.5`` possible with ``half_disparities``)."""
-        return self.config.disparity_px(int(self.nearest_disparity))
+    def nearest_disparity(self):
+        """The nearest peak in pixels (``x.5`` possible with ``half_disparities``), as
+        ``result.json`` has it."""
+        return self.config.disparity_px(int(self.nearest_step))
 
     @property
     def distance_m(self):
         """Distance of the nearest object in metres, ``f · B / d``; ``None`` if none found."""
-        return self.config.distance_m(self.nearest_disparity) if self.found else None
+        return self.config.distance_m(self.nearest_step) if self.found else None
 
     @property
     def matched_pixels(self):
@@ -128,8 +130,8 @@ class StereoResult:
     def to_json(self):
         """The ``result.json`` dictionary."""
         return {
-            "nearest_disparity": self.nearest_disparity_px,
-            "nearest_step": int(self.nearest_disparity),
+            "nearest_disparity": self.nearest_disparity,
+            "nearest_step": int(self.nearest_step),
             "disparity_step": self.config.disparity_px(1),
             "distance_m": self.distance_m,
             "distance_cm": int(self.distance_cm),

@@ -352,14 +352,14 @@ def follow(results, params=TrackerParams(), truth=None, fixed=False):
         fault = result is not None and bool(result.fault)
         # A peak at disparity 0 (min_disparity 0) is beyond range: no distance to track.
         found = (result is not None and result.found and not fault and
-                 result.nearest_disparity > 0)
+                 result.nearest_step > 0)
         if tracker is None:         # nothing reported yet: no track, as update(None) says
             estimate = Estimate(False, None, None, None, None, None, None)
         elif fixed:
-            estimate = tracker.estimate(result.nearest_disparity if found else None,
+            estimate = tracker.estimate(result.nearest_step if found else None,
                                         result.distance_cm if found else None)
         else:
-            estimate = tracker.update(result.nearest_disparity_px if found else None)
+            estimate = tracker.update(result.nearest_disparity if found else None)
         rows.append(TrackRow(k, k / params.fps, estimate,
                              None if truth is None else truth(k), fault))
     return rows

@@ -39,6 +39,8 @@ def small_config():
 #: The small frame the Amaranth-simulator tests use (32 × 24, Dmax 8: the simulator runs about
 #: ten thousand cycles a second).
 SMALL = StereoConfig(width=32, height=24, max_disparity=8)
+#: The same with the paper's rule (whole pixels, ``StereoConfig.preset("paper")``).
+SMALL_PAPER = StereoConfig.preset("paper", width=32, height=24, max_disparity=8)
 
 
 def small_triplets():

@@ -49,8 +49,8 @@ def test_api_result_equals_the_model(small_images):
     for name, expected in reference.maps.items():
         np.testing.assert_array_equal(result.maps[name], expected, err_msg=name)
         assert result.maps[name].dtype == expected.dtype, name
-    assert (result.found, result.nearest_disparity, result.peak_count) == (
-        reference.found, reference.nearest_disparity, reference.peak_count)
+    assert (result.found, result.nearest_step, result.peak_count) == (
+        reference.found, reference.nearest_step, reference.peak_count)
     assert reference.matched_pixels > 0 and reference.found
     assert result.extra["stages_in_gateware"] == [
         "gradient", "thinning", "segment_filter", "matcher", "post_filter"]
@@ -101,8 +101,9 @@ def test_vcd_holds_the_ports_under_readable_names(runs):
     # The GTKWave save file shows the core's ports and each extractor's, under plain names.
     gtkw = (out / "features.gtkw").read_text()
     assert "features.vcd" in gtkw
+    top = SMALL.max_step.bit_length() - 1      # the disparity field: steps 0 … max_step
     for name in ("left__valid", "center__valid", "right__valid", "o__valid", "o__ready",
-                 r"\o__payload.disparity[3:0]", "histogram__valid", "done", "ready"):
+                 rf"\o__payload.disparity[{top}:0]", "histogram__valid", "done", "ready"):
         assert f"bench.top.{name}" in gtkw, name
     for camera in ("left", "center", "right"):
         for name in ("gradient__valid", r"\edges__payload.data.pos"):

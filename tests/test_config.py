@@ -8,12 +8,17 @@ import pytest
 from trinocular.hdl.config import StereoConfig
 
 
-def test_defaults_are_the_papers():
+def test_defaults_are_the_papers_system_with_half_pixel_disparities():
     cfg = StereoConfig()
     assert (cfg.width, cfg.height, cfg.max_disparity, cfg.lanes) == (256, 256, 96, 8)
     assert cfg.baseline_m == 0.30 and cfg.focal_px == 640.0
-    assert cfg.distance_m(96) == pytest.approx(2.0) and cfg.distance_m(4) == pytest.approx(48.0)
-    assert cfg.disparities == 97 and cfg.roi_box == (0, 0, 256, 256)
+    assert cfg.half_disparities and cfg.histogram_threshold == 20
+    # Distances by step: half a pixel a step.
+    assert cfg.distance_m(192) == pytest.approx(2.0) and cfg.distance_m(8) == pytest.approx(48.0)
+    assert cfg.disparities == 193 and cfg.roi_box == (0, 0, 256, 256)
+    paper = StereoConfig.preset("paper")
+    assert paper.distance_m(96) == pytest.approx(2.0) and paper.distance_m(4) == pytest.approx(48.0)
+    assert paper.disparities == 97
 
 
 def test_frozen():
@@ -53,7 +58,7 @@ def test_type_and_range_checks(field, value, message):
 @pytest.mark.parametrize("changes, message", [
     (dict(width=32), "max_disparity must be below width/2 (got 96 for width 32)"),
     (dict(height=250), "height must be a multiple of lanes (got height 250, lanes 8)"),
-    (dict(max_disparity=3, width=32, parallel_disparities=5),
+    (dict(max_disparity=3, width=32, half_disparities=False, parallel_disparities=5),
      "parallel_disparities must not exceed the 4 disparities searched (got 5)"),
     (dict(max_disparity=3, width=32, half_disparities=True, parallel_disparities=8),
      "parallel_disparities must not exceed the 7 disparities searched (got 8)"),
@@ -79,7 +84,7 @@ def test_dict_round_trip():
 
 
 def test_half_disparities_count_in_steps():
-    paper, half = StereoConfig(), StereoConfig(half_disparities=True)
+    paper, half = StereoConfig(half_disparities=False), StereoConfig()
     assert (paper.steps_per_pixel, paper.max_step, paper.min_step, paper.disparities) == (
         1, 96, 2, 97)
     assert (half.steps_per_pixel, half.max_step, half.min_step, half.disparities) == (
@@ -90,9 +95,13 @@ def test_half_disparities_count_in_steps():
 
 
 def test_presets():
-    assert StereoConfig.preset("paper") == StereoConfig()
+    # The defaults are the half preset; the paper preset differs in the rule and threshold only.
+    assert StereoConfig.preset("half") == StereoConfig()
+    paper = StereoConfig.preset("paper")
+    assert paper == StereoConfig(half_disparities=False, histogram_threshold=12)
+    assert StereoConfig.preset("paper", width=64, max_disparity=12).steps_per_pixel == 1
     half = StereoConfig.preset("half", width=64, max_disparity=12)
     assert half.half_disparities and half.histogram_threshold == 20 and half.width == 64
     assert StereoConfig.preset("half", histogram_threshold=12).histogram_threshold == 12
-    with pytest.raises(ValueError, match="^preset must be one of paper, half, not 'fast'$"):
+    with pytest.raises(ValueError, match="^preset must be one of half, paper, not 'fast'$"):
         StereoConfig.preset("fast")

@@ -9,9 +9,10 @@ from trinocular.sim import model
 from trinocular.sim.drive import run_core
 from trinocular.sim.synth import frame_period_cycles
 
-from conftest import SMALL
+from conftest import SMALL, SMALL_PAPER
 
 WIDE = StereoConfig(width=64, height=32, max_disparity=12)
+WIDE_PAPER = StereoConfig.preset("paper", width=64, height=32, max_disparity=12)
 
 
 def assert_frame_equals_model(config, frame, triplet):
@@ -45,10 +46,11 @@ def test_every_map_and_result_equal_the_model(three_frames):
 
 
 def test_road_scene_finds_the_vehicle(three_frames):
-    # The crop's vehicle is 30 m ahead (d = 6.4): found at d = 6, 32 m.
+    # The crop's vehicle is 30 m ahead (d = 6.4): found at d = 6 (step 12: the port counts
+    # half pixels), 32 m.
     _, frames = three_frames
     result = frames[0]["result"]
-    assert result["found"] and result["nearest_disparity"] == 6
+    assert result["found"] and SMALL.disparity_px(result["nearest_disparity"]) == 6
     assert result["distance_cm"] == 3200
 
 
@@ -115,10 +117,11 @@ def random_triplets(config, count, seed):
 
 
 def test_overlapping_frames_take_every_frame_of_free_running_cameras():
-    # 32x24: a row group is matched in S = 216 cycles, faster than its 256 pixels arrive.
-    # With overlap_frames the next frame is taken as the last one's groups are matched; the
+    # 32x24, the paper's rule: a row group is matched in S = 216 cycles, faster than its 256
+    # pixels arrive (the half-pixel defaults take 408: P = 2 would keep pace). With
+    # overlap_frames the next frame is taken as the last one's groups are matched; the
     # cameras leave some idle cycles (10 %), more than the post filter's busy time a frame.
-    config = SMALL.replace(overlap_frames=True)
+    config = SMALL_PAPER.replace(overlap_frames=True)
     # The cameras' frame time (pixels / (1 - gaps)) is longer than the core's period.
     assert config.width * config.height / 0.9 > frame_period_cycles(config)
     triplets = random_triplets(config, 5, seed=21)
@@ -128,14 +131,16 @@ def test_overlapping_frames_take_every_frame_of_free_running_cameras():
     for frame, triplet in zip(frames, triplets):
         assert_frame_equals_model(config, frame, triplet)
     # The same cameras without overlap: the core takes a frame only when idle, and misses some.
-    plain = run_core(SMALL, triplets, wait_ready=False, gaps=0.1, seed=2, max_cycles=100_000)
+    plain = run_core(SMALL_PAPER, triplets, wait_ready=False, gaps=0.1, seed=2,
+                     max_cycles=100_000)
     assert len(plain) < len(frames)
 
 
 @pytest.mark.parametrize("config, gaps", [
-    (SMALL.replace(overlap_frames=True), 0.0),          # output + post filter > the frame time
-    (WIDE.replace(overlap_frames=True), 0.0),           # S = 676 > R = 512: matching is slower
-    (WIDE.replace(overlap_frames=True, parallel_disparities=3), 0.3),
+    # The paper's rule, whose matching pace these cases are chosen by.
+    (SMALL_PAPER.replace(overlap_frames=True), 0.0),    # output + post filter > the frame time
+    (WIDE_PAPER.replace(overlap_frames=True), 0.0),     # S = 676 > R = 512: matching is slower
+    (WIDE_PAPER.replace(overlap_frames=True, parallel_disparities=3), 0.3),
 ], ids=["32x24-back-to-back", "64x32-slow-matcher", "64x32-p3-gaps"])
 def test_overlapping_frames_that_cannot_keep_up_are_dropped_whole(config, gaps):
     # When a newer frame's writes would reach row groups of the older one not yet matched,

@@ -44,7 +44,8 @@ def test_a_wrong_disparity_map_drops_the_accuracy():
 def test_binocular_matching_against_a_brute_force_reference():
     # Centre–right only: D = the largest d with R(x−d) & C'(x) in some polarity, M = > 1 such d.
     rng = np.random.default_rng(1)
-    config = StereoConfig(width=40, height=16, max_disparity=8, lanes=8)
+    # (The ablation, as evaluate runs it, beside the paper's rule: whole pixels.)
+    config = StereoConfig.preset("paper", width=40, height=16, max_disparity=8, lanes=8)
     shape = (config.height, config.width)
     right = (rng.random(shape) < 0.2, rng.random(shape) < 0.2)
     center = (rng.random(shape) < 0.2, rng.random(shape) < 0.2)

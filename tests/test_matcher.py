@@ -8,7 +8,7 @@ from trinocular.hdl.matcher import Matcher, matching_cycles_per_group
 from trinocular.sim import model
 from trinocular.sim.drive import run_matcher
 
-from conftest import SMALL
+from conftest import SMALL, SMALL_PAPER
 
 CAMERAS = ("left", "center", "right")
 WIDE = StereoConfig(width=64, height=32, max_disparity=12)
@@ -83,11 +83,11 @@ def test_overlapping_frames_of_cameras_at_different_paces(seed):
 
 
 def test_road_scene_matches_at_the_vehicle_disparity(small_images):
-    # The crop's vehicle is 30 m away: d = 6.4; most matched pixels say 6.
+    # The crop's vehicle is 30 m away: d = 6.4; most matched pixels say 6 (step 12).
     frames = [image_frame(small_images["road"])]
     (_, disparity, _), = run_matcher(SMALL, frames)[0]
     values, counts = np.unique(disparity[disparity >= 0], return_counts=True)
-    assert values[np.argmax(counts)] == 6
+    assert SMALL.disparity_px(int(values[np.argmax(counts)])) == 6
 
 
 def test_gaps_and_back_pressure(small_images):
@@ -110,14 +110,16 @@ def test_cameras_out_of_step_never_mix_frames():
     assert_matches(SMALL, frames, taken)
 
 
-@pytest.mark.parametrize("config", [SMALL, WIDE, SMALL.replace(lanes=4, parallel_disparities=2)],
-                         ids=["32x24", "64x32", "32x24-l4-p2"])
+@pytest.mark.parametrize("config", [SMALL, WIDE, SMALL.replace(lanes=4, parallel_disparities=2),
+                                    SMALL_PAPER],
+                         ids=["32x24", "64x32", "32x24-l4-p2", "32x24-paper"])
 def test_cycles_per_frame_are_the_documented_formula(config):
     rng = np.random.default_rng(2)
     taken, busy, span = run_matcher(config, [random_frame(config, rng, 0.3)])
     dut = Matcher(config)
-    p = config.parallel_disparities
-    s = sum(-(-(min(x, config.width - 1 - x, config.max_disparity) + 1) // p)
+    p, k = config.parallel_disparities, config.steps_per_pixel
+    # n(x) = min(k·x + k − 1, k·(W − 1 − x), k·Dmax) + 1 steps at column x (docs/gateware.md).
+    s = sum(-(-(min(k * x + k - 1, k * (config.width - 1 - x), config.max_step) + 1) // p)
             for x in range(config.width))
     assert dut.matching_cycles_per_group == s
     assert busy == dut.matching_cycles_per_frame == (config.height // config.lanes) * s
@@ -140,9 +142,10 @@ def test_the_schedule_is_the_closed_formula_when_s_and_r_are_apart(config):
 
 def test_the_papers_cycle_count():
     # §4.3 / docs/model.md §2: 32 row groups · Σ_d (256 − 2d) = 496 640 at 256², Dmax 96, 8 lanes.
-    assert Matcher(StereoConfig()).matching_cycles_per_frame == 496_640
+    paper = StereoConfig.preset("paper")
+    assert Matcher(paper).matching_cycles_per_frame == 496_640
     # Eight disparities in parallel: 66 560 cycles, within 1.6 % of the cameras' 65 536 pixels.
-    assert Matcher(StereoConfig(parallel_disparities=8)).matching_cycles_per_frame == 66_560
+    assert Matcher(paper.replace(parallel_disparities=8)).matching_cycles_per_frame == 66_560
 
 
 def test_half_disparities_cycle_count():
@@ -151,7 +154,7 @@ def test_half_disparities_cycle_count():
     w, dmax = 256, 96
     pairs = sum(1 for x in range(w) for s in range(2 * dmax + 1)
                 if s // 2 <= x and s - s // 2 <= w - 1 - x)
-    half = StereoConfig(half_disparities=True)
+    half = StereoConfig()                     # the defaults
     assert Matcher(half).matching_cycles_per_frame == 32 * pairs == 988_160
     assert Matcher(half.replace(parallel_disparities=16)).matching_cycles_per_frame == 32 * sum(
         -(-sum(1 for s in range(2 * dmax + 1) if s // 2 <= x and s - s // 2 <= w - 1 - x)
@@ -159,8 +162,11 @@ def test_half_disparities_cycle_count():
 
 
 def test_memory_bits():
-    # Three 2-bit frame stores and two banks of 8 lanes × (7 + 2) bits per column.
-    assert Matcher(StereoConfig()).memory_bits == 3 * 2 * 256 * 256 + 2 * 256 * 8 * 9
+    # Three 2-bit frame stores and two banks of 8 lanes × (D + V + M) bits per column: D is 8
+    # bits for the 193 steps of the defaults, 7 for the paper's 97 disparities.
+    assert Matcher(StereoConfig()).memory_bits == 3 * 2 * 256 * 256 + 2 * 256 * 8 * 10
+    paper = StereoConfig.preset("paper")
+    assert Matcher(paper).memory_bits == 3 * 2 * 256 * 256 + 2 * 256 * 8 * 9
 
 
 def test_config_is_checked():

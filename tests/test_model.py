@@ -244,7 +244,8 @@ def empty(shape=(4, 24)):
 
 
 class TestMatch:
-    cfg = StereoConfig(width=24, height=8, max_disparity=8, lanes=4)
+    # The paper's rule (§4.3); its half-pixel extension (§2.1 of docs/model.md) by replace.
+    cfg = StereoConfig.preset("paper", width=24, height=8, max_disparity=8, lanes=4)
 
     def test_equals_the_definition_on_random_maps(self):
         rng = np.random.default_rng(7)
@@ -332,8 +333,10 @@ class TestMatch:
 # --- §4.1 post filtering -------------------------------------------------------------------------
 
 class TestPostFilter:
-    cfg = StereoConfig(width=64, height=8, max_disparity=20, lanes=8, histogram_window=1,
-                       histogram_threshold=10, min_disparity=1, lane_half_width_m=None)
+    # Bins of whole pixels (the paper's rule), so that a bin is the disparity it counts.
+    cfg = StereoConfig.preset("paper", width=64, height=8, max_disparity=20, lanes=8,
+                              histogram_window=1, histogram_threshold=10, min_disparity=1,
+                              lane_half_width_m=None)
 
     def peak(self, hist, **changes):
         cfg = self.cfg.replace(**changes)
@@ -414,11 +417,13 @@ class TestPostFilter:
         assert self.peak(hist, min_disparity=0) == model.PeakResult(0, True, 100)
 
     def test_distance(self):
-        cfg = StereoConfig()
+        cfg = StereoConfig.preset("paper")
         table = distance_table(cfg)
         assert table[0] == 0 and table[96] == 200 and table[4] == 4800 and table[1] == 19200
         assert cfg.distance_m(96) == pytest.approx(2.0)
         assert cfg.distance_m(0) is None
+        half = distance_table(StereoConfig())        # the defaults: a step is half a pixel
+        assert half[0] == 0 and half[192] == 200 and half[8] == 4800 and half[1] == 38400
 
 
 def test_run_model_names_every_map(tsukuba):

@@ -1,4 +1,5 @@
-"""The whole model on synthetic road scenes with ground truth (256 × 256, the default config)."""
+"""The whole model on synthetic road scenes with ground truth (256 × 256, the default config:
+half-pixel disparities; the paper's rule where named)."""
 
 import numpy as np
 import pytest
@@ -8,6 +9,7 @@ from trinocular.sim import api
 from trinocular.sim.scene import SceneSpec, render_scene
 
 CONFIG = StereoConfig()
+PAPER = StereoConfig.preset("paper")
 
 
 def measure(spec, config=CONFIG):
@@ -15,15 +17,17 @@ def measure(spec, config=CONFIG):
     return scene, api.run(config, scene.left, scene.center, scene.right)
 
 
+@pytest.mark.parametrize("config", [CONFIG, PAPER], ids=["half", "paper"])
 @pytest.mark.parametrize("seed", [0, 1])
 @pytest.mark.parametrize("distance", [10.0, 20.0, 40.0])
-def test_lead_vehicle_distance_within_one_disparity(distance, seed):
-    scene, result = measure(SceneSpec(lead_distance_m=distance, seed=seed))
-    true_d = scene.truth["lead_disparity"]
+def test_lead_vehicle_distance_within_one_disparity(distance, seed, config):
+    scene, result = measure(SceneSpec(lead_distance_m=distance, seed=seed), config)
+    true_d = scene.truth["lead_disparity"]          # pixels, as result.nearest_disparity
     assert result.found, f"no vehicle found at {distance} m"
     assert abs(result.nearest_disparity - true_d) <= 1
-    # ±1 disparity is the quantisation: the distance lies between f·B/(d+1) and f·B/(d−1).
-    assert CONFIG.distance_m(true_d + 1) <= result.distance_m <= CONFIG.distance_m(true_d - 1)
+    # ±1 px of disparity: the distance lies between f·B/(d+1) and f·B/(d−1).
+    fb = config.distance_scale_m
+    assert fb / (true_d + 1) <= result.distance_m <= fb / (true_d - 1)
     print(f"{distance:5.1f} m seed {seed}: measured {result.distance_m:.2f} m "
           f"(d = {result.nearest_disparity}, true {true_d:.2f})")
 
@@ -58,37 +62,53 @@ def test_the_nearer_of_two_vehicles_wins():
     spec = SceneSpec(lead_distance_m=12.0, second_vehicle_m=30.0, seed=4)
     scene, result = measure(spec, CONFIG.replace(lane_half_width_m=None))
     assert result.found and abs(result.nearest_disparity - scene.truth["lead_disparity"]) <= 1
-    hist = result.maps["windowed_histogram"]
-    far = round(scene.truth["second_disparity"])
-    assert hist[far - 1:far + 2].max() > CONFIG.histogram_threshold   # the far one is a peak too
+    hist = result.maps["windowed_histogram"]         # one bin a step
+    k = CONFIG.steps_per_pixel
+    far = round(k * scene.truth["second_disparity"])
+    assert hist[far - k:far + k + 1].max() > CONFIG.histogram_threshold  # the far one peaks too
 
 
 def test_matches_lie_on_the_true_depth():
     scene, result = measure(SceneSpec(lead_distance_m=15.0, seed=5))
-    disparity = result.maps["disparity"]
+    disparity = result.maps["disparity"]            # steps
     lead = (scene.labels == 3) & (disparity >= 0)
     assert lead.sum() > 50
-    within = np.mean(np.abs(disparity[lead] - scene.disparity[lead]) <= 1)
+    pixels = CONFIG.disparity_px(disparity[lead].astype(float))
+    within = np.mean(np.abs(pixels - scene.disparity[lead]) <= 1)
     print(f"lead-vehicle matches within 1 px of the true disparity: {within:.3f}")
     assert within > 0.65          # measured 0.730 (the rest are nearer false matches, §4.3)
 
 
-def lead_matches(true_d, seeds=(0, 1, 2)):
-    """Lead-vehicle pixels matched within 1 of ``true_d``, summed over ``seeds``."""
+def lead_matches(config, true_d, seeds=(0, 1, 2)):
+    """Lead-vehicle pixels matched within 1 px of ``true_d``, summed over ``seeds``."""
     total = 0
     for seed in seeds:
-        scene, result = measure(SceneSpec(lead_distance_m=CONFIG.distance_m(1) / true_d,
-                                          seed=seed))
+        scene, result = measure(SceneSpec(lead_distance_m=config.distance_scale_m / true_d,
+                                          seed=seed), config)
         lead = scene.labels == 3
-        total += int((lead & (np.abs(result.maps["disparity"] - true_d) <= 1)).sum())
+        pixels = config.disparity_px(result.maps["disparity"].astype(float))
+        total += int((lead & (result.maps["disparity"] >= 0) &
+                      (np.abs(pixels - true_d) <= 1)).sum())
     return total
 
 
 def test_parity_blind_spot():
-    # docs/model.md §2: left and right edges must be exactly 2d apart, so a vehicle at a
-    # half-integer disparity (odd separation) gets far fewer matches than at integer ones.
-    # Measured over seeds 0-2: 171 at d = 10, 99 at d = 10.5, 205 at d = 11.
-    at_integer = min(lead_matches(10.0), lead_matches(11.0))
-    at_half = lead_matches(10.5)
-    print(f"lead matches: half-integer d {at_half}, integer d at least {at_integer}")
+    # docs/model.md §2: left and right edges must be exactly 2d apart, so with the paper's rule
+    # a vehicle at a half-integer disparity (odd separation) gets far fewer matches than at
+    # integer ones. Measured over seeds 0-2: 171 at d = 10, 99 at d = 10.5, 205 at d = 11.
+    at_integer = min(lead_matches(PAPER, 10.0), lead_matches(PAPER, 11.0))
+    at_half = lead_matches(PAPER, 10.5)
+    print(f"paper's rule, lead matches: half-integer d {at_half}, integer d at least "
+          f"{at_integer}")
     assert at_half < 0.75 * at_integer
+
+
+def test_half_pixel_disparities_close_the_blind_spot():
+    # docs/model.md §2.1: the odd separations match too, so d = 10.5 matches about as many
+    # lead-vehicle pixels as its whole neighbours (seeds 0-2: 259 at d = 10, 346 at d = 10.5,
+    # 302 at d = 11).
+    at_integer = min(lead_matches(CONFIG, 10.0), lead_matches(CONFIG, 11.0))
+    at_half = lead_matches(CONFIG, 10.5)
+    print(f"half-pixel rule, lead matches: d = 10.5 {at_half}, d = 10 or 11 at least "
+          f"{at_integer}")
+    assert at_half > 0.75 * at_integer

@@ -8,9 +8,10 @@ from trinocular.hdl.tables import distance_table
 from trinocular.sim import model
 from trinocular.sim.drive import run_post_filter
 
-from conftest import SMALL
+from conftest import SMALL, SMALL_PAPER
 
-UNGATED = SMALL.replace(lane_half_width_m=None)
+#: Bins of whole pixels (the paper's rule), so that a bin is the disparity it counts.
+UNGATED = SMALL_PAPER.replace(lane_half_width_m=None)
 
 
 def expected(config, d_map):
@@ -44,16 +45,17 @@ def check(config, d_maps):
 
 @pytest.mark.parametrize("config", [
     SMALL,
+    SMALL_PAPER,
     SMALL.replace(histogram_window=0, histogram_threshold=4),
     SMALL.replace(histogram_window=2, min_disparity=0, histogram_threshold=20),
     UNGATED.replace(roi=(4, 2, 28, 20), histogram_threshold=6),
-], ids=["default", "w0", "w2-dmin0", "roi"])
+], ids=["default", "paper", "w0", "w2-dmin0", "roi"])
 def test_equals_the_model_on_random_maps(config):
     rng = np.random.default_rng(config.histogram_window + config.histogram_threshold)
     maps = []
     for _ in range(4):
-        weights = rng.random(config.max_disparity + 1) ** 3     # uneven: real peaks
-        d = rng.choice(config.max_disparity + 1, size=(config.height, config.width),
+        weights = rng.random(config.disparities) ** 3     # uneven: real peaks
+        d = rng.choice(config.disparities, size=(config.height, config.width),
                        p=weights / weights.sum())
         maps.append(np.where(rng.random(d.shape) < 0.4, d, -1))
     results = check(config, maps)
@@ -103,7 +105,7 @@ def test_the_lateral_gate_drops_pixels_beside_the_lane():
     # A post 12 px from the image centre at d = 2 is 1.8 m beside the axis: not counted.
     d_map = np.full((SMALL.height, SMALL.width), -1)
     d_map[:, 3] = 2
-    (result,) = check(SMALL, [d_map])
+    (result,) = check(SMALL_PAPER, [d_map])
     assert not result["found"]
     (result,) = check(UNGATED, [d_map])
     assert result["found"] and result["nearest_disparity"] == 2

@@ -61,14 +61,14 @@ def send(config, results, stalls):
     return "".join(map(chr, received)), "".join(lines)
 
 
-@pytest.mark.parametrize("config", [SMALL, StereoConfig(), StereoConfig(width=640, height=480),
-                                    StereoConfig(half_disparities=True)],
-                         ids=["32x24", "256x256", "640x480", "256x256-half-pixel"])
+@pytest.mark.parametrize("config", [SMALL, StereoConfig(), StereoConfig.preset("paper"),
+                                    StereoConfig.preset("paper", width=640, height=480)],
+                         ids=["32x24", "256x256", "256x256-paper", "640x480-paper"])
 def test_lines_are_the_specified_text(config):
     got, want = send(config, random_results(config, 6, seed=config.width), stalls=False)
     assert got == want
-    if config.half_disparities:          # the largest step, 192: d 96.0; odd steps end in .5
-        assert "d 96.0, " in got and ".5, " in got
+    if config.half_disparities:   # the largest step, 2·Dmax: d Dmax.0; odd steps end in .5
+        assert f"d {config.max_disparity}.0, " in got and ".5, " in got
 
 
 def test_lines_survive_back_pressure():

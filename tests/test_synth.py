@@ -129,8 +129,11 @@ def test_asic_flags_are_checked():
 def test_overlapping_frame_period_is_the_slower_of_matching_and_output():
     # P = 8 at 256 x 256: 32 groups of S = 2080 cycles outpace neither the cameras nor the map
     # output (65 536 pixels + the post filter's 204 busy cycles): the matcher sets the pace.
-    keep_up = StereoConfig(parallel_disparities=8, overlap_frames=True)
+    keep_up = StereoConfig.preset("paper", parallel_disparities=8, overlap_frames=True)
     assert frame_period_cycles(keep_up) == 32 * 2080 == 66_560
+    # The half-pixel defaults walk twice the steps: P = 16 for the same pace.
+    assert frame_period_cycles(StereoConfig(parallel_disparities=16, overlap_frames=True)) == (
+        66_560)
     assert frame_period_cycles(keep_up.replace(overlap_frames=False)) == cycles_per_frame(
         keep_up) > 70_000
     # P = 16: matching is faster than the output, which sets the pace.

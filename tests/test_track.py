@@ -29,7 +29,7 @@ def run_sequence(motion, frames, seed=0, config=CONFIG):
     disparities, truths = [], []
     for _, scene in render_sequence(config, motion, frames):
         result = api.run(config, scene.left, scene.center, scene.right, backend="numpy")
-        disparities.append(result.nearest_disparity_px if result.found else None)
+        disparities.append(result.nearest_disparity if result.found else None)
         truths.append(scene.truth)
     return track(disparities, SCALE, TrackerParams()), truths
 
@@ -140,13 +140,15 @@ def test_a_frame_the_core_faults_keeps_the_estimate(small_images):
     frames = run_core(CORE, [], streams=cut, slot_cycles=SLOT, max_cycles=7 * SLOT)
     assert [(f["frame"], f["fault"]) for f in frames] == [
         (1, False), (2, True), (4, False), (5, False)]
-    reported = {f["frame"]: StereoResult(config=CORE, backend="amaranth", maps={},
-                                         fault=f["fault"], **f["result"]) for f in frames}
+    reported = {f["frame"]: StereoResult(
+        config=CORE, backend="amaranth", maps={}, fault=f["fault"],
+        nearest_step=f["result"]["nearest_disparity"],        # the port's name for the step
+        **{k: v for k, v in f["result"].items() if k != "nearest_disparity"}) for f in frames}
     results = [reported.get(n) for n in range(1, 6)]
     reference = api.run(CORE, *triplets[0], backend="numpy")
     assert reference.found
     for r in (results[0], *results[3:]):
-        assert (r.found, r.nearest_disparity) == (True, reference.nearest_disparity)
+        assert (r.found, r.nearest_step) == (True, reference.nearest_step)
     assert not results[1].found
 
     rows = follow(results, TrackerParams())
@@ -162,9 +164,9 @@ def test_a_frame_the_core_faults_keeps_the_estimate(small_images):
 
 
 def test_follow_takes_frames_the_core_did_not_report():
-    seen = StereoResult(config=CONFIG, backend="numpy", maps={}, nearest_disparity=10,
+    seen = StereoResult(config=CONFIG, backend="numpy", maps={}, nearest_step=20,  # 10 px
                         found=True, peak_count=9, distance_cm=1920)
-    nothing = StereoResult(config=CONFIG, backend="numpy", maps={}, nearest_disparity=0,
+    nothing = StereoResult(config=CONFIG, backend="numpy", maps={}, nearest_step=0,
                            found=False, peak_count=0, distance_cm=0)
     rows = follow([None, seen, None, nothing, seen], TrackerParams(fps=5.0),
                   truth=lambda k: {"true_distance_m": float(k)})

@@ -22,7 +22,9 @@ from trinocular.sim.drive import run_tracker
 from trinocular.sim.sequence import Motion, render_sequence
 from trinocular.sim.track import FixedTracker, track_fixed
 
-CONFIG = StereoConfig()
+#: Whole-pixel disparities (the paper's rule), so that the tables are indexed by pixels; the
+#: half-pixel defaults are compared with them below.
+CONFIG = StereoConfig.preset("paper")
 DISTANCE = distance_table(CONFIG)
 
 
@@ -122,7 +124,8 @@ def test_the_gates_boundaries_are_exact():
 def test_a_small_configuration_equals_the_model(half):
     # With half_disparities the unit takes the core's steps (0 … 2·Dmax) and its tables hold
     # the rules at half the step in pixels.
-    config = StereoConfig(width=32, height=24, max_disparity=8, half_disparities=half)
+    config = StereoConfig.preset("half" if half else "paper", width=32, height=24,
+                                 max_disparity=8)
     inputs = random_inputs(np.random.default_rng(4), 120, config)
     outputs = run_tracker(config, TrackerParams(), inputs)
     assert [o for o, _ in outputs] == model_outputs(config, TrackerParams(), inputs)
@@ -164,7 +167,7 @@ def test_the_start_is_a_line_through_the_measurements():
     # With exact measurements of a constant closing speed, the growing-memory start is the
     # least-squares line: the speed is exact from the second measurement on (to the rounding
     # of cm and of the gains), long before the steady state's gains would find it.
-    config = StereoConfig(max_disparity=96)
+    config = StereoConfig.preset("paper")
     tracker = FixedTracker(config, TrackerParams())
     gaps_cm = [4000 - 100 * k for k in range(8)]          # 10 m/s at 10 frames/s
     for k, z in enumerate(gaps_cm):
@@ -215,7 +218,7 @@ def test_approach_speed_converges():
     disparities, truths = [], []
     for _, scene in render_sequence(CONFIG, Motion("approach", 30.0, 5.0), 30):
         result = api.run(CONFIG, scene.left, scene.center, scene.right, backend="numpy")
-        disparities.append(result.nearest_disparity if result.found else None)
+        disparities.append(result.nearest_step if result.found else None)
         truths.append(scene.truth)
     estimates = track_fixed(disparities, CONFIG)
     for k, (e, t) in enumerate(zip(estimates, truths)):

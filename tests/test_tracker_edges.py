@@ -97,7 +97,7 @@ def test_follow_takes_a_result_found_at_disparity_zero(fixed):
     # gateware tracker takes d = 0 as no measurement; the float Tracker raises ValueError and
     # FixedTracker.estimate divides by zero.
     config = StereoConfig(min_disparity=0, lane_half_width_m=None)
-    at_zero = StereoResult(config=config, backend="numpy", maps={}, nearest_disparity=0,
+    at_zero = StereoResult(config=config, backend="numpy", maps={}, nearest_step=0,
                            found=True, peak_count=500, distance_cm=0)
     rows = follow([at_zero], TrackerParams(), fixed=fixed)
     assert rows[0].estimate.filtered_distance_m is None

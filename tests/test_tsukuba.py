@@ -17,25 +17,28 @@ from trinocular.sim import api, tsukuba
 
 
 def accuracy(result, truth):
-    disparity = result.maps["disparity"]
+    disparity = result.maps["disparity"]                 # steps
     known = truth > 0
     matched = (disparity >= 0) & known
     single = matched & ~result.maps["multi"]
-    good = np.abs(disparity - truth) <= 1
+    good = np.abs(result.config.disparity_px(disparity.astype(float)) - truth) <= 1
     return matched.sum(), good[matched].mean(), single.sum(), good[single].mean()
 
 
-@pytest.mark.parametrize("max_disparity, floor_all, floor_single", [
-    (96, 0.28, 0.42),     # measured 0.302 and 0.454: the default configuration
-    (16, 0.60, 0.66),     # measured 0.626 and 0.690: Dmax fitted to the scene's 5…14 px
+@pytest.mark.parametrize("preset, max_disparity, floor_all, floor_single", [
+    ("half", 96, 0.25, 0.50),    # measured 0.266 and 0.523: the default configuration
+    ("half", 16, 0.53, 0.66),    # measured 0.553 and 0.680: Dmax fitted to the scene's 5…14 px
+    ("paper", 96, 0.28, 0.42),   # measured 0.302 and 0.454
+    ("paper", 16, 0.60, 0.66),   # measured 0.626 and 0.690
 ])
-def test_fraction_within_one_pixel(tsukuba, max_disparity, floor_all, floor_single):
+def test_fraction_within_one_pixel(tsukuba, preset, max_disparity, floor_all, floor_single):
     left, center, right, truth = tsukuba
-    config = StereoConfig(max_disparity=max_disparity)
+    config = StereoConfig.preset(preset, max_disparity=max_disparity)
     result = api.run(config, left, center, right)
     n_all, acc_all, n_single, acc_single = accuracy(result, truth)
-    print(f"Tsukuba col2/3/4, Dmax {max_disparity}: {n_all} matched pixels with ground truth, "
-          f"{acc_all:.3f} within 1 px; {n_single} single-match, {acc_single:.3f} within 1 px")
+    print(f"Tsukuba col2/3/4, {preset}, Dmax {max_disparity}: {n_all} matched pixels with "
+          f"ground truth, {acc_all:.3f} within 1 px; {n_single} single-match, {acc_single:.3f} "
+          "within 1 px")
     assert n_all > 3000
     assert acc_all >= floor_all
     assert acc_single >= floor_single

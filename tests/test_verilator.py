@@ -20,7 +20,8 @@ from conftest import SMALL, tsukuba_triplet
 from test_cli import assert_one_line_error, trinocular
 from test_tracker import model_outputs, random_inputs
 
-FULL = StereoConfig()
+FULL = StereoConfig()                       # the defaults: half-pixel disparities
+PAPER = StereoConfig.preset("paper")       # whole pixels
 
 
 def assert_same_maps(result, reference):
@@ -28,8 +29,8 @@ def assert_same_maps(result, reference):
     for name in MAP_DTYPES:
         np.testing.assert_array_equal(result.maps[name], reference.maps[name], err_msg=name)
         assert result.maps[name].dtype == reference.maps[name].dtype, name
-    assert (result.found, result.nearest_disparity, result.peak_count, result.distance_cm,
-            result.fault) == (reference.found, reference.nearest_disparity,
+    assert (result.found, result.nearest_step, result.peak_count, result.distance_cm,
+            result.fault) == (reference.found, reference.nearest_step,
                               reference.peak_count, reference.distance_cm, reference.fault)
 
 
@@ -57,21 +58,24 @@ def test_full_frame_equals_the_model(full_build, case):
 
 
 @pytest.mark.parametrize("distance", [55.0, 20.0])
-def test_full_frame_with_half_disparities_equals_the_model(distance):
-    # The half-pixel rule at 256 x 256 (2 · 96 + 1 steps), every map bit-exact, with camera
-    # gaps and back-pressure; at 55 m (d = 3.49, where the paper's rule finds nothing in this
-    # scene) the vehicle is found at 3.5 px.
-    half = FULL.replace(half_disparities=True)
-    scene = render_scene(half, SceneSpec(lead_distance_m=distance, seed=101))
+def test_full_frame_of_either_rule_equals_the_model(full_build, distance):
+    # Both rules at 256 x 256, every map bit-exact, with camera gaps and back-pressure: the
+    # half-pixel defaults (2 · 96 + 1 steps) and the paper's whole pixels (97). At 55 m
+    # (d = 3.49) the paper's rule finds nothing in this scene and the defaults find the
+    # vehicle at 3.5 px.
+    scene = render_scene(FULL, SceneSpec(lead_distance_m=distance, seed=101))
     images = (scene.left, scene.center, scene.right)
-    reference = api.run(half, *images, backend="numpy")
-    result = api.run(half, *images, backend="verilator", gaps=0.1, stalls=0.2, seed=4)
-    assert_same_maps(result, reference)
     true_px = scene.truth["lead_disparity"]
-    assert result.found and abs(result.nearest_disparity_px - true_px) <= 0.5
-    assert (result.maps["disparity"] % 2 == 1).sum() > 20       # odd steps came out
+    half = api.run(FULL, *images, backend="verilator", gaps=0.1, stalls=0.2, seed=4)
+    assert_same_maps(half, api.run(FULL, *images, backend="numpy"))
+    assert half.found and abs(half.nearest_disparity - true_px) <= 0.5
+    assert (half.maps["disparity"] % 2 == 1).sum() > 20       # odd steps came out
+    paper = api.run(PAPER, *images, backend="verilator", gaps=0.1, stalls=0.2, seed=4)
+    assert_same_maps(paper, api.run(PAPER, *images, backend="numpy"))
     if distance == 55.0:
-        assert not api.run(FULL, *images, backend="numpy").found
+        assert not paper.found
+    else:
+        assert paper.found and abs(paper.nearest_disparity - true_px) <= 1
 
 
 def test_full_frame_with_gaps_and_back_pressure(full_build):
@@ -184,7 +188,7 @@ def test_small_frames_match_the_amaranth_simulator_frame_for_frame(small_images)
 def test_full_frame_of_the_keep_up_configuration_equals_the_model():
     # P = 8 with overlapping frames (the configuration docs/fpga.md places at 100 MHz on
     # ECP5-85k), one 256 x 256 frame with camera gaps and back-pressure, bit-exact.
-    keep_up = StereoConfig(parallel_disparities=8, overlap_frames=True)
+    keep_up = PAPER.replace(parallel_disparities=8, overlap_frames=True)
     scene = render_scene(keep_up, SceneSpec(lead_distance_m=15.0, seed=4))
     images = (scene.left, scene.center, scene.right)
     reference = api.run(keep_up, *images, backend="numpy")
@@ -218,12 +222,12 @@ def test_track_through_the_verilog_equals_the_model(full_build, tmp_path, capsys
 
 @pytest.mark.parametrize("params, config", [
     (TrackerParams(), FULL), (TrackerParams(max_age=14, fps=25.0), FULL),
-    (TrackerParams(), FULL.replace(half_disparities=True)),
-], ids=["defaults", "max-age-14-25fps", "half-pixel"])
+    (TrackerParams(), PAPER),
+], ids=["defaults", "max-age-14-25fps", "paper"])
 def test_the_tracker_verilog_equals_the_model(params, config):
     # Thousands of frames of a wandering lead vehicle with stray peaks, faults, losses and
     # frames not reported, through the exported Verilog of the gap tracker: every output
-    # (with half_disparities, of disparity steps 0 … 192).
+    # (of disparity steps 0 … 192 with the half-pixel defaults, 0 … 96 with the paper's rule).
     inputs = random_inputs(np.random.default_rng(7), 3000, config)
     outputs = verilated.run_tracker(config, params, inputs, gaps=0.3, quiet=True)
     expected = model_outputs(config, params, inputs)
