@@ -144,6 +144,8 @@ def _backend_options(args):
 
 
 def _add_scene_flags(parser, distance_default):
+    from .scene import CLUTTER, VEHICLE_KINDS
+
     parser.add_argument("--distance", type=_parse_float, default=distance_default,
                         metavar="METRES",
                         help="distance of the lead vehicle (default %(default)s)")
@@ -159,6 +161,14 @@ def _add_scene_flags(parser, distance_default):
     parser.add_argument("--no-guard-rail", action="store_true", help="no guard rail")
     parser.add_argument("--noise", type=_parse_float, default=2.0, metavar="SIGMA",
                         help="sensor noise, gray levels (default 2.0)")
+    parser.add_argument("--clutter", choices=list(CLUTTER), default="none",
+                        help="roadside structure beyond the clean road: none; light (fence and "
+                             "lamp posts at regular spacing, buildings and trees, a next-lane "
+                             "vehicle, shadows); heavy (more and nearer of each, a gantry, "
+                             "vehicles in both next lanes, one behind the lead) "
+                             "(default %(default)s)")
+    parser.add_argument("--lead-kind", choices=list(VEHICLE_KINDS), default="car",
+                        help="size of the lead vehicle (default %(default)s)")
 
 
 def _scene_spec(args):
@@ -173,6 +183,8 @@ def _scene_spec(args):
             poles=not args.no_poles,
             guard_rail=not args.no_guard_rail,
             noise_sigma=args.noise,
+            clutter=args.clutter,
+            lead_kind=args.lead_kind,
         )
     except (TypeError, ValueError) as exc:
         raise InputError(str(exc)) from None

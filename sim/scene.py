@@ -36,6 +36,17 @@ Sky (a vertical gradient) over a far treeline at ``Z = 1000`` m; a three-lane as
 the right-hand lane (``X = +3.5``), each a box with rear window, tail lights, licence plate,
 bumper, tyres and a shadow on the road; optional delineator posts at ``X = −6`` and a guard rail
 with posts at ``X = +6.5``. A 256 × 256 triplet renders in a few hundred milliseconds.
+
+Clutter
+-------
+``SceneSpec.clutter`` adds what real roads have and the clean scene lacks, drawn from a random
+stream of its own (``clutter="none"``, the default, renders exactly the scenes it always did):
+``"light"`` adds regularly spaced fence posts and lamp posts on both sides, converging at the
+vanishing point, buildings and trees towards the horizon, a vehicle in a next lane and shadows
+across the road; ``"heavy"`` adds more and nearer of each, an overhead gantry, vehicles in both
+next lanes, and, half the time, a second vehicle in the ego lane behind the lead one.
+``SceneSpec.lead_kind`` makes the lead vehicle a car, a van or a truck. Every object is listed
+in ``Scene.truth["objects"]``.
 """
 
 import json
@@ -50,11 +61,15 @@ import numpy as np
 from ..hdl.config import StereoConfig
 
 __all__ = [
-    "SceneSpec", "Scene", "LABELS", "CAMERA_SIDES", "render_scene", "write_scene", "project",
+    "SceneSpec", "Scene", "LABELS", "CAMERA_SIDES", "CLUTTER", "VEHICLE_KINDS", "render_scene",
+    "write_scene", "project",
 ]
 
 #: Label values of :attr:`Scene.labels`.
-LABELS = {"sky": 0, "road": 1, "marking": 2, "lead": 3, "second": 4, "roadside": 5}
+LABELS = {"sky": 0, "road": 1, "marking": 2, "lead": 3, "second": 4, "roadside": 5,
+          "other_vehicle": 6, "structure": 7}
+#: ``SceneSpec.clutter`` values, from none to the most.
+CLUTTER = ("none", "light", "heavy")
 #: Camera ``X`` position in units of the baseline: left at ``−B``, right at ``+B``.
 CAMERA_SIDES = {"left": -1, "center": 0, "right": 1}
 
@@ -69,6 +84,9 @@ _DASH_LENGTH, _DASH_PERIOD = 3.0, 12.0
 
 _CAR_HALF_WIDTH, _CAR_LENGTH = 0.9, 4.5
 _CAR_BOTTOM, _CAR_TOP = 0.25, 1.45
+#: Vehicle kinds: half width, height of the top and length, metres.
+VEHICLE_KINDS = {"car": (_CAR_HALF_WIDTH, _CAR_TOP, _CAR_LENGTH), "van": (1.0, 2.3, 5.2),
+                 "truck": (1.25, 3.5, 10.0)}
 _TYRE_TOP, _TYRE_X = 0.27, (0.58, 0.86)
 _REAR_TYRE_DZ, _FRONT_TYRE_DZ = 0.5, 3.7
 _SHADOW_HALF_WIDTH, _SHADOW_LEAD = 0.95, 0.1
@@ -92,6 +110,8 @@ _CAMERA_HEIGHT = (0.3, 5.0)         # above the car's underside, below the lowes
 # Hash salts, one per texture, so that the textures of one seed are independent of each other.
 _SALT_ROAD, _SALT_ROAD_COARSE, _SALT_GRASS, _SALT_GRASS_COARSE = 1, 2, 3, 4
 _SALT_MARK, _SALT_TREES, _SALT_SKYLINE, _SALT_RAIL = 5, 6, 7, 8
+_SALT_BUILDING = 9
+_CLUTTER_STREAM = 0xC1A77E5         # the clutter's random stream: SeedSequence((seed, this))
 
 _T_MIN = 1e-6                       # hits closer than this are the ray's own origin
 
@@ -143,6 +163,12 @@ class SceneSpec:
         Which frame of a sequence the sensor noise belongs to: the frames of one sequence share
         the seed (textures, shades, phases) but need noise of their own. 0 is the noise of a
         single scene.
+    clutter : {"none", "light", "heavy"}
+        Roadside structure, buildings, next-lane vehicles and shadows beyond the clean scene
+        (see the module's *Clutter*); drawn from the seed, the same for every frame of a
+        sequence.
+    lead_kind : {"car", "van", "truck"}
+        Size of the lead vehicle (:data:`VEHICLE_KINDS`).
 
     Raises
     ------
@@ -162,8 +188,16 @@ class SceneSpec:
     lead_offset_m: float = 0.0
     camera_height_m: float = 1.2
     noise_frame: int = 0
+    clutter: str = "none"
+    lead_kind: str = "car"
 
     def __post_init__(self):
+        if self.clutter not in CLUTTER:
+            raise ValueError(f"clutter must be one of {', '.join(CLUTTER)}, not "
+                             f"{self.clutter!r}")
+        if self.lead_kind not in VEHICLE_KINDS:
+            raise ValueError(f"lead_kind must be one of {', '.join(VEHICLE_KINDS)}, not "
+                             f"{self.lead_kind!r}")
         _check_distance("lead_distance_m", self.lead_distance_m)
         _check_distance("second_vehicle_m", self.second_vehicle_m)
         if (isinstance(self.seed, bool) or not isinstance(self.seed, numbers.Integral) or
@@ -187,7 +221,7 @@ class SceneSpec:
                             f"{self.noise_sigma!r}")
         if not _is_real(self.lead_offset_m) or not math.isfinite(self.lead_offset_m):
             raise TypeError(f"lead_offset_m must be a finite number, not {self.lead_offset_m!r}")
-        limit = _ROAD_HALF - _CAR_HALF_WIDTH
+        limit = _ROAD_HALF - VEHICLE_KINDS[self.lead_kind][0]
         if abs(self.lead_offset_m) > limit:
             raise ValueError(f"lead_offset_m must be between {-limit:g} and {limit:g} m "
                              f"(got {self.lead_offset_m!r})")
@@ -200,8 +234,10 @@ class SceneSpec:
             raise ValueError(f"camera_height_m must be between {lo:g} and {hi:g} m "
                              f"(got {self.camera_height_m!r})")
         if self.lead_distance_m is not None and self.second_vehicle_m is not None:
-            apart_x = abs(self.lead_offset_m - _LANE_WIDTH) >= 2 * _CAR_HALF_WIDTH
-            apart_z = abs(self.lead_distance_m - self.second_vehicle_m) >= _CAR_LENGTH
+            half, _, length = VEHICLE_KINDS[self.lead_kind]
+            apart_x = abs(self.lead_offset_m - _LANE_WIDTH) >= half + _CAR_HALF_WIDTH
+            apart_z = (self.second_vehicle_m - self.lead_distance_m >= length or
+                       self.lead_distance_m - self.second_vehicle_m >= _CAR_LENGTH)
             if not (apart_x or apart_z):
                 raise ValueError(
                     f"the lead vehicle (offset {self.lead_offset_m!r} m, at "
@@ -230,12 +266,17 @@ class Scene:
     labels : numpy.ndarray
         ``uint8`` ``(H, W)``, values of :data:`LABELS`: 0 sky and treeline, 1 road and verge,
         2 lane marking, 3 lead vehicle (any part, tyres included), 4 second vehicle, 5 pole or
-        guard rail.
+        guard rail (and the clutter's posts), 6 a vehicle of the clutter, 7 a building, tree
+        or gantry of the clutter.
     truth : dict
         JSON-able: ``lead_distance_m``, ``lead_disparity``, ``second_vehicle_m``,
         ``second_disparity`` (``None`` without the vehicle), ``lead_bbox`` (half-open
         ``[x0, y0, x1, y1]`` box of the centre-image pixels labelled lead, ``None`` when none
-        is), ``spec`` and ``config`` (the two as dictionaries).
+        is), ``lead_visible`` (the share of the lead vehicle's pixels the centre camera sees,
+        below 1 when something nearer hides part of it; ``None`` without it),
+        ``objects`` (every object: ``kind``, ``label``, the ``x`` of its centre, its nearest
+        ``z``, ``width``, ``height``, metres, and ``disparity`` at ``z``), ``spec`` and
+        ``config`` (the two as dictionaries).
     """
 
     left: np.ndarray
@@ -496,8 +537,11 @@ class _Treeline:
         return np.full(x.shape, LABELS["sky"], np.uint8)
 
 
-def _rear_face(xc, body):
+def _rear_face(xc, body, kind="car"):
     """Radiance of a vehicle's rear face: body, window, tail lights, plate and bumper."""
+    if kind != "car":
+        return _box_rear(xc, body, kind)
+
     def shade(x, y, z):
         lx, ax = x - xc, np.abs(x - xc)
         out = np.full(x.shape, body)
@@ -512,25 +556,50 @@ def _rear_face(xc, body):
     return shade
 
 
-def _vehicle(xc, distance, body, label):
+def _box_rear(xc, body, kind):
+    """A van's or a truck's rear face: doors with a seam, lights low at the sides, a plate,
+    a bumper; a van has a window pair, a truck a rib every 0.6 m."""
+    half, top, _ = VEHICLE_KINDS[kind]
+
+    def shade(x, y, z):
+        lx, ax = x - xc, np.abs(x - xc)
+        out = np.full(x.shape, body)
+        out = np.where(y <= 0.45, 50.0, out)                                         # bumper
+        out = np.where((np.abs(lx) <= 0.26) & (y >= 0.50) & (y <= 0.62), 215.0, out)  # plate
+        light = (ax >= half - 0.30) & (ax <= half - 0.05) & (y >= 0.70) & (y <= 0.95)
+        out = np.where(light, 110.0, out)
+        out = np.where((ax <= 0.02) & (y >= 0.5), 0.6 * body, out)                    # seam
+        if kind == "van":
+            window = (ax >= 0.10) & (ax <= half - 0.20) & (y >= top - 0.9) & (y <= top - 0.3)
+            out = np.where(window, 35.0, out)
+        else:
+            rib = np.mod(y - 0.5, 0.6) < 0.05
+            out = np.where(rib & (y >= 0.5), 0.85 * body, out)
+        return out
+    return shade
+
+
+def _vehicle(xc, distance, body, label, kind="car"):
     """Rectangles of one vehicle whose rear face is the plane ``Z = distance``."""
-    x0, x1 = xc - _CAR_HALF_WIDTH, xc + _CAR_HALF_WIDTH
-    z1 = distance + _CAR_LENGTH
-    y_body = (_CAR_BOTTOM, _CAR_TOP)
+    half, top, length = VEHICLE_KINDS[kind]
+    x0, x1 = xc - half, xc + half
+    z1 = distance + length
+    y_body = (_CAR_BOTTOM, top)
     parts = [
-        _Rect(2, distance, {0: (x0, x1), 1: y_body}, _rear_face(xc, body), label, -1),
+        _Rect(2, distance, {0: (x0, x1), 1: y_body}, _rear_face(xc, body, kind), label, -1),
         _Rect(0, x0, {1: y_body, 2: (distance, z1)}, _flat(0.8 * body), label, -1),
         _Rect(0, x1, {1: y_body, 2: (distance, z1)}, _flat(0.8 * body), label, +1),
         # The roof only shows from cameras mounted above it.
-        _Rect(1, _CAR_TOP, {0: (x0, x1), 2: (distance, z1)}, _flat(min(255.0, 1.1 * body)),
+        _Rect(1, top, {0: (x0, x1), 2: (distance, z1)}, _flat(min(255.0, 1.1 * body)),
               label, +1),
     ]
-    for dz in (_REAR_TYRE_DZ, _FRONT_TYRE_DZ):
+    widen = half - _CAR_HALF_WIDTH          # tyres sit at the body's sides
+    for dz in (_REAR_TYRE_DZ, length - (_CAR_LENGTH - _FRONT_TYRE_DZ)):
         for sign in (-1, 1):
-            tx = sorted(xc + sign * a for a in _TYRE_X)
+            tx = sorted(xc + sign * (a + widen) for a in _TYRE_X)
             parts.append(_Rect(2, distance + dz, {0: tuple(tx), 1: (0.0, _TYRE_TOP)},
                                _flat(25.0), label, -1))
-    shadow = (xc - _SHADOW_HALF_WIDTH, xc + _SHADOW_HALF_WIDTH, distance - _SHADOW_LEAD, z1)
+    shadow = (xc - half - 0.05, xc + half + 0.05, distance - _SHADOW_LEAD, z1)
     return parts, shadow
 
 
@@ -548,6 +617,151 @@ def _rail_shade(key, focal_px):
     return shade
 
 
+def _object(kind, label, x, z, width, height, config):
+    """A ``truth["objects"]`` entry."""
+    return {"kind": kind, "label": label, "x": round(float(x), 3), "z": round(float(z), 3),
+            "width": round(float(width), 3), "height": round(float(height), 3),
+            "disparity": round(config.distance_scale_m / float(z), 4)}
+
+
+def _building_shade(key, base, window_w, window_h, along):
+    """A facade: seeded texture with a regular grid of dark windows (repeated structure).
+    ``along`` is the axis the facade runs along (0 X for a front face, 2 Z for a side)."""
+    def shade(x, y, z):
+        u = x if along == 0 else z
+        out = base + _texture(u, y, 2.0, 6.0, key, np.full(x.shape, 0.05))
+        window = (np.mod(u, window_w) < 0.55 * window_w) & (np.mod(y, window_h) > 0.45 * window_h)
+        return np.where(window & (y > 1.0), 0.45 * out, out)
+    return shade
+
+
+def _tree_shade(key):
+    def shade(x, y, z):
+        return 75.0 + _texture(x + z, y, 0.7, 18.0, key, np.full(x.shape, 0.05))
+    return shade
+
+
+def _block(x0, x1, z0, z1, top, front_shade, side_shade, label):
+    """A box standing on the road plane beside it: its front face and the side facing the road
+    (the others are hidden from cameras near ``X = 0``)."""
+    side_x, outward = (x0, -1) if x0 > 0 else (x1, +1)
+    return [_Rect(2, z0, {0: (x0, x1), 1: (0.0, top)}, front_shade, label, -1),
+            _Rect(0, side_x, {1: (0.0, top), 2: (z0, z1)}, side_shade, label, outward)]
+
+
+def _clutter(config, spec, seed_key, lead):
+    """Objects, shadows and truth entries of ``spec.clutter`` (module docstring, *Clutter*).
+
+    Drawn from a random stream of their own, so that the clean scene of a seed is the same
+    with and without clutter. ``lead`` is ``(x, z, half width, length)`` of the lead vehicle,
+    or None.
+    """
+    objects, shadows, truth = [], [], []
+    if spec.clutter == "none":
+        return objects, shadows, truth
+    heavy = spec.clutter == "heavy"
+    rng = np.random.default_rng(np.random.SeedSequence((spec.seed, _CLUTTER_STREAM)))
+    roadside = LABELS["roadside"]
+    structure = LABELS["structure"]
+
+    # Regularly spaced posts on both sides: fence posts every 2.5 m (1 m in heavy clutter,
+    # a second fence further out), lamp posts every 30 m; they converge at the vanishing point.
+    fences = [(-7.5, 2.5), (7.8, 2.5)] + ([(-9.0, 1.0), (9.5, 1.5)] if heavy else [])
+    for x, period in fences:
+        first = float(rng.uniform(3.0, 3.0 + period))
+        objects.append(_PostRow((x - 0.05, x + 0.05), (0.0, 1.1), first, 200.0, period,
+                                _flat(float(rng.uniform(30.0, 60.0))), roadside))
+        truth.append(_object("fence posts", roadside, x, first, 0.1, 1.1, config))
+    for x in (-8.5, 8.5):
+        first = float(rng.uniform(10.0, 40.0))
+        objects.append(_PostRow((x - 0.1, x + 0.1), (0.0, 8.0), first, 300.0, 30.0,
+                                _flat(float(rng.uniform(120.0, 200.0))), roadside))
+        truth.append(_object("lamp posts", roadside, x, first, 0.2, 8.0, config))
+
+    # Buildings and trees towards the horizon (nearer ones in heavy clutter).
+    count, z_near = (12, 25.0) if heavy else (6, 60.0)
+    for k in range(count):
+        side = 1 if k % 2 else -1
+        inner = float(rng.uniform(11.0, 30.0))
+        width, depth = float(rng.uniform(4.0, 20.0)), float(rng.uniform(5.0, 20.0))
+        z0 = float(rng.uniform(z_near, 400.0))
+        x0, x1 = (inner, inner + width) if side > 0 else (-inner - width, -inner)
+        key = _key(seed_key, _SALT_BUILDING + 1 + k)
+        if rng.random() < 0.5:
+            top = float(rng.uniform(4.0, 18.0))
+            base = float(rng.uniform(90.0, 190.0))
+            win_w, win_h = float(rng.uniform(1.5, 3.0)), float(rng.uniform(2.5, 3.5))
+            objects += _block(x0, x1, z0, z0 + depth, top,
+                              _building_shade(key, base, win_w, win_h, 0),
+                              _building_shade(key, 0.85 * base, win_w, win_h, 2), structure)
+            truth.append(_object("building", structure, (x0 + x1) / 2, z0, width, top, config))
+        else:
+            top = float(rng.uniform(4.0, 10.0))
+            objects += _block(x0, x1, z0, z0 + depth, top, _tree_shade(key), _tree_shade(key),
+                              structure)
+            truth.append(_object("trees", structure, (x0 + x1) / 2, z0, width, top, config))
+
+    # An overhead gantry with two signs.
+    if heavy:
+        zg = float(rng.uniform(25.0, 120.0))
+        beam = (5.4, 6.2)
+        sign_x = float(rng.uniform(-4.0, 1.0))
+
+        def gantry_shade(x, y, z, sign_x=sign_x):
+            sign = ((np.abs(x - sign_x) <= 1.5) | (np.abs(x - sign_x - 4.0) <= 1.2)) & (y >= 5.5)
+            return np.where(sign, 60.0, 150.0)
+        objects.append(_Rect(2, zg, {0: (-8.6, 8.6), 1: beam}, gantry_shade, structure, -1))
+        for x in (-8.6, 8.2):
+            objects.append(_Rect(2, zg, {0: (x, x + 0.4), 1: (0.0, beam[0])}, _flat(140.0),
+                                 structure, -1))
+        truth.append(_object("gantry", structure, 0.0, zg, 17.2, beam[1], config))
+
+    # Vehicles in the next lanes, kept clear of the lead vehicle and of each other; in heavy
+    # clutter one of them is changing lanes, over the lane line, where it can hide part of the
+    # lead vehicle.
+    placed = [] if lead is None else [lead]
+    if spec.second_vehicle_m is not None:
+        placed.append((_LANE_WIDTH, spec.second_vehicle_m, _CAR_HALF_WIDTH, _CAR_LENGTH))
+    side = (-1, 1)[int(rng.integers(2))]
+    lanes = ([-_LANE_WIDTH, _LANE_WIDTH, side * _DASH_X] if heavy else [side * _LANE_WIDTH])
+    for lane in lanes:
+        kind = str(rng.choice(list(VEHICLE_KINDS)))
+        half, top, length = VEHICLE_KINDS[kind]
+        x = lane + float(rng.uniform(-0.5, 0.5))
+        z = float(rng.uniform(6.0, 90.0))
+        shade = float(rng.choice(_BODY_SHADES))
+        clear = all(abs(x - px) >= half + ph or z - pz >= pl or pz - z >= length
+                    for px, pz, ph, pl in placed)
+        if not clear:
+            continue
+        placed.append((x, z, half, length))
+        parts, shadow = _vehicle(x, z, shade, LABELS["other_vehicle"], kind)
+        objects += parts
+        shadows.append(shadow)
+        truth.append(_object(kind, LABELS["other_vehicle"], x, z, 2 * half, top, config))
+
+    # A second vehicle in the ego lane behind the lead one, half the time in heavy clutter.
+    if heavy and lead is not None and rng.random() < 0.5:
+        kind = str(rng.choice(["van", "truck"]))
+        half, top, length = VEHICLE_KINDS[kind]
+        x = lead[0] + float(rng.uniform(-0.8, 0.8))
+        z = lead[1] + lead[3] + float(rng.uniform(8.0, 30.0))
+        if z <= _MAX_DISTANCE and all(abs(x - px) >= half + ph or z - pz >= pl or
+                                      pz - z >= length for px, pz, ph, pl in placed):
+            parts, shadow = _vehicle(x, z, float(rng.choice(_BODY_SHADES)),
+                                     LABELS["other_vehicle"], kind)
+            objects += parts
+            shadows.append(shadow)
+            truth.append(_object(f"{kind} behind the lead", LABELS["other_vehicle"], x, z,
+                                 2 * half, top, config))
+
+    # Shadows of trees and bridges across the road.
+    for _ in range(int(rng.integers(3, 6)) if heavy else int(rng.integers(1, 3))):
+        z0 = float(rng.uniform(6.0, 80.0))
+        shadows.append((-_VERGE, _VERGE, z0, z0 + float(rng.uniform(1.0, 6.0))))
+    return objects, shadows, truth
+
+
 def _build(config, spec):
     """The objects of the scene, the sensor-noise generators and the derived random choices."""
     root = np.random.SeedSequence(spec.seed)
@@ -560,16 +774,23 @@ def _build(config, spec):
     pole_phase = float(rng.uniform(0, _POLE_PERIOD))
     shades = [float(s) for s in rng.permutation(_BODY_SHADES)]
 
-    objects, shadows = [], []
+    objects, shadows, truth = [], [], []
+    lead = None
     if spec.lead_distance_m is not None:
         parts, shadow = _vehicle(spec.lead_offset_m, spec.lead_distance_m, shades[0],
-                                 LABELS["lead"])
+                                 LABELS["lead"], spec.lead_kind)
         objects += parts
         shadows.append(shadow)
+        half, top, length = VEHICLE_KINDS[spec.lead_kind]
+        lead = (spec.lead_offset_m, spec.lead_distance_m, half, length)
+        truth.append(_object(f"lead {spec.lead_kind}", LABELS["lead"], spec.lead_offset_m,
+                             spec.lead_distance_m, 2 * half, top, config))
     if spec.second_vehicle_m is not None:
         parts, shadow = _vehicle(_LANE_WIDTH, spec.second_vehicle_m, shades[1], LABELS["second"])
         objects += parts
         shadows.append(shadow)
+        truth.append(_object("second car", LABELS["second"], _LANE_WIDTH, spec.second_vehicle_m,
+                             2 * _CAR_HALF_WIDTH, _CAR_TOP, config))
     if spec.poles:
         objects.append(_PostRow((_POLE_X - _POLE_HALF, _POLE_X + _POLE_HALF), (0.0, _POLE_TOP),
                                 _POLE_FIRST + pole_phase, _POLE_LAST, _POLE_PERIOD, _pole_shade,
@@ -581,11 +802,15 @@ def _build(config, spec):
         objects.append(_PostRow((_RAIL_X - _RAIL_POST_HALF, _RAIL_X + _RAIL_POST_HALF),
                                 (0.0, _RAIL_Y[0]), _RAIL_FIRST, _RAIL_LAST, _RAIL_POST_PERIOD,
                                 _flat(60.0), LABELS["roadside"]))
+    extra, extra_shadows, extra_truth = _clutter(config, spec, seed_key, lead)
+    objects += extra
+    shadows += extra_shadows
+    truth += extra_truth
     objects.append(_Ground(config, spec.camera_height_m, seed_key, dash_phase, shadows))
     objects.append(_Treeline(config, seed_key))
     noise = {name: np.random.default_rng(seq) for name, seq in zip(CAMERA_SIDES, noise_seqs,
                                                                     strict=True)}
-    return objects, noise
+    return objects, noise, truth
 
 
 # --- ray casting -----------------------------------------------------------------------------
@@ -664,7 +889,7 @@ def render_scene(config, spec=SceneSpec()):
         raise TypeError(f"config must be a StereoConfig, not {type(config).__name__}")
     if not isinstance(spec, SceneSpec):
         raise TypeError(f"spec must be a SceneSpec, not {type(spec).__name__}")
-    objects, noise = _build(config, spec)
+    objects, noise, object_truth = _build(config, spec)
     h, w = config.height, config.width
     f, baseline = config.focal_px, config.baseline_m
     sky_top_dy = max((h - 1) / 2, 0.5) / f
@@ -698,6 +923,12 @@ def render_scene(config, spec=SceneSpec()):
     rows, cols = np.nonzero(labels == LABELS["lead"])
     bbox = None if rows.size == 0 else [int(cols.min()), int(rows.min()),
                                         int(cols.max()) + 1, int(rows.max()) + 1]
+    visible = None
+    if spec.lead_distance_m is not None:
+        # The lead vehicle alone: the pixels it would cover were nothing in front of it.
+        alone = [o for o in objects if getattr(o, "label", None) == LABELS["lead"]]
+        whole = int((_cast(alone, origin, direction)[1] >= 0).sum())
+        visible = round(rows.size / whole, 4) if whole else 0.0
     truth = {
         "lead_distance_m": None if spec.lead_distance_m is None else float(spec.lead_distance_m),
         "lead_disparity": disparity_of(spec.lead_distance_m),
@@ -705,6 +936,8 @@ def render_scene(config, spec=SceneSpec()):
                              else float(spec.second_vehicle_m)),
         "second_disparity": disparity_of(spec.second_vehicle_m),
         "lead_bbox": bbox,
+        "lead_visible": visible,
+        "objects": object_truth,
         "spec": spec.to_dict(),
         "config": config.to_dict(),
     }

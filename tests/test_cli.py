@@ -78,6 +78,18 @@ def test_scene_without_vehicle(tmp_path):
     assert truth["lead_distance_m"] is None and truth["lead_disparity"] is None
 
 
+def test_scene_with_clutter_lists_every_object(tmp_path):
+    proc = trinocular("scene", "--clutter", "heavy", "--lead-kind", "truck", "--distance", "25",
+                      "--width", "64", "--height", "48", *SMALL, "--out", tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    truth = json.loads((tmp_path / "truth.json").read_text())
+    assert truth["spec"]["clutter"] == "heavy" and truth["spec"]["lead_kind"] == "truck"
+    kinds = [o["kind"] for o in truth["objects"]]
+    assert kinds[0] == "lead truck" and "gantry" in kinds and len(kinds) > 10
+    assert_one_line_error(trinocular("scene", "--lead-kind", "bus", "--out", tmp_path),
+                          "invalid choice: 'bus'")
+
+
 def test_run_writes_every_map_and_the_result(triplet, tmp_path):
     proc = trinocular("run", *triplet, "--max-disparity", "12", "--out", tmp_path, "--json")
     assert proc.returncode == 0, proc.stderr

@@ -10,7 +10,9 @@ import pytest
 from trinocular.hdl.config import StereoConfig
 from trinocular.sim.scene import (
     CAMERA_SIDES,
+    CLUTTER,
     LABELS,
+    VEHICLE_KINDS,
     Scene,
     SceneSpec,
     project,
@@ -178,7 +180,8 @@ def test_sky_and_treeline(full):
 
 def test_all_labels_present(full):
     _, scene = full
-    assert set(np.unique(scene.labels)) == set(LABELS.values())
+    clutter_only = {LABELS["other_vehicle"], LABELS["structure"]}
+    assert set(np.unique(scene.labels)) == set(LABELS.values()) - clutter_only
     assert scene.truth["second_disparity"] == pytest.approx(192.0 / 35.0)
 
 
@@ -290,6 +293,15 @@ _BAD_SPECS = [
     ("vehicles_overlap",
      {"lead_offset_m": 3.0, "lead_distance_m": 20.0, "second_vehicle_m": 22.0}, ValueError,
      r"^the lead vehicle .* would overlap the second vehicle"),
+    ("truck_overlaps_behind",
+     {"lead_offset_m": 3.0, "lead_distance_m": 20.0, "second_vehicle_m": 28.0,
+      "lead_kind": "truck"}, ValueError, r"^the lead vehicle .* would overlap the second"),
+    ("truck_off_road", {"lead_offset_m": 4.35, "lead_kind": "truck"}, ValueError,
+     r"^lead_offset_m must be between -4 and 4 m \(got 4\.35\)$"),
+    ("clutter_unknown", {"clutter": "lots"}, ValueError,
+     r"^clutter must be one of none, light, heavy, not 'lots'$"),
+    ("kind_unknown", {"lead_kind": "bus"}, ValueError,
+     r"^lead_kind must be one of car, van, truck, not 'bus'$"),
 ]
 
 
@@ -304,3 +316,69 @@ def test_spec_accepts_edges_of_ranges():
     SceneSpec(lead_distance_m=2.0, second_vehicle_m=500, illumination=4, noise_sigma=0,
               lead_offset_m=-4.35, camera_height_m=5.0)
     SceneSpec(lead_distance_m=None, seed=np.int64(3), illumination=np.float64(0.25))
+
+
+# --- clutter ---------------------------------------------------------------------------------
+
+def test_the_clean_scene_is_what_it_always_was():
+    # clutter="none" renders exactly the scenes rendered before clutter existed: the digest of
+    # one triplet, taken before the clutter was written (sim/scene.py at the commit before it).
+    import hashlib
+    scene = render_scene(SMALL, SceneSpec(seed=3, second_vehicle_m=30.0, noise_sigma=0.0))
+    digest = hashlib.sha256(b"".join(getattr(scene, n).tobytes() for n in CAMERA_SIDES))
+    assert digest.hexdigest()[:16] == "608f65fcca8474d0"
+
+
+@pytest.fixture(scope="module")
+def cluttered():
+    config = StereoConfig()
+    return {clutter: render_scene(config, SceneSpec(lead_distance_m=30.0, seed=4,
+                                                    clutter=clutter))
+            for clutter in CLUTTER}
+
+
+def test_clutter_adds_objects_and_keeps_the_lead(cluttered):
+    counts = {c: len(s.truth["objects"]) for c, s in cluttered.items()}
+    assert counts["none"] == 1 < counts["light"] < counts["heavy"]      # the lead alone, then more
+    heavy = cluttered["heavy"]
+    assert {LABELS["other_vehicle"], LABELS["structure"]} <= set(np.unique(heavy.labels))
+    kinds = {o["kind"] for o in heavy.truth["objects"]}
+    assert {"lead car", "fence posts", "lamp posts", "gantry"} <= kinds
+    for obj in heavy.truth["objects"]:
+        assert obj["disparity"] == pytest.approx(192.0 / obj["z"], rel=1e-3)
+    # The lead vehicle is the same object in every clutter: same truth, same rear face.
+    for scene in cluttered.values():
+        assert scene.truth["lead_disparity"] == pytest.approx(6.4)
+        assert scene.truth["lead_bbox"] == cluttered["none"].truth["lead_bbox"] or (
+            scene.truth["lead_visible"] < 1)
+    assert cluttered["none"].truth["lead_visible"] == 1.0
+
+
+def test_clutter_is_seeded():
+    spec = SceneSpec(lead_distance_m=None, seed=9, clutter="light")
+    a, b = render_scene(SMALL, spec), render_scene(SMALL, spec)
+    assert np.array_equal(a.center, b.center) and a.truth == b.truth
+    other = render_scene(SMALL, SceneSpec(lead_distance_m=None, seed=10, clutter="light"))
+    assert a.truth["objects"] != other.truth["objects"]
+
+
+def test_an_occluded_lead_vehicle_is_counted_as_partly_visible():
+    # A vehicle changing lanes, nearer than the lead car and over the lane line, hides part
+    # of it in some of the heavy-clutter seeds.
+    config = StereoConfig()
+    shares = [render_scene(config, SceneSpec(lead_distance_m=40.0, seed=s, clutter="heavy",
+                                             )).truth["lead_visible"] for s in range(8)]
+    assert min(shares) < 0.9 and max(shares) == 1.0
+    assert all(0 <= v <= 1 for v in shares)
+
+
+@pytest.mark.parametrize("kind", list(VEHICLE_KINDS))
+def test_lead_kinds_have_their_sizes(kind):
+    config = StereoConfig()
+    scene = render_scene(config, SceneSpec(lead_distance_m=20.0, seed=1, lead_kind=kind))
+    x0, y0, x1, y1 = scene.truth["lead_bbox"]
+    half, top, _ = VEHICLE_KINDS[kind]
+    d = config.distance_scale_m / 20.0
+    # Width and height in pixels: f·size/Z (the bbox includes the tyres on the road).
+    assert x1 - x0 == pytest.approx(2 * half * d / 0.3, abs=2)
+    assert y1 - y0 == pytest.approx(top * d / 0.3, abs=2)
