@@ -93,6 +93,20 @@ class StereoConfig:
         disparity ``d`` lies ``X = (x − cx) · B / d`` metres beside the centre camera's axis,
         and is counted only if ``|X| <= lane_half_width_m``. Poles, guard rails and vehicles in
         the next lanes then make no peak. ``None`` disables the gate.
+    min_object_height_m : float or None
+        Geometry check of the peak (beyond the paper; docs/model.md §3.1): a candidate peak is an
+        object only if the counted pixels of its bin span at least this height (in rows:
+        ``min_object_height_m · d / B``, at most half the frame) and reach down to the road
+        (:attr:`road_tolerance_m`). Phantoms of chance coincidences among repeated roadside
+        structure lie in a few rows near the horizon and fail it. ``None`` (the default)
+        disables the check.
+    road_tolerance_m : float
+        With the geometry check, how far above the road (the row ``cy + camera_height_m · d /
+        B``, or the frame's last row when that lies below the frame) a peak's lowest counted
+        pixel may lie, metres at the peak's distance (default 0.5).
+    camera_height_m : float
+        Height of the cameras above the road, metres (default 1.2; the geometry check's road
+        row).
     baseline_m : float
         Distance between the centre camera and each side camera, metres (§4.1: 30 cm).
     focal_px : float
@@ -123,6 +137,9 @@ class StereoConfig:
     min_disparity: int = 2
     roi: tuple[int, int, int, int] | None = None
     lane_half_width_m: float | None = 1.5
+    min_object_height_m: float | None = None
+    road_tolerance_m: float = 0.5
+    camera_height_m: float = 1.2
     baseline_m: float = 0.30
     focal_px: float = 640.0
 
@@ -145,8 +162,11 @@ class StereoConfig:
         _check_int("min_disparity", self.min_disparity, 0, 255)
         _check_float("baseline_m", self.baseline_m)
         _check_float("focal_px", self.focal_px)
-        if self.lane_half_width_m is not None:
-            _check_float("lane_half_width_m", self.lane_half_width_m)
+        for name in ("lane_half_width_m", "min_object_height_m"):
+            if getattr(self, name) is not None:
+                _check_float(name, getattr(self, name))
+        _check_float("road_tolerance_m", self.road_tolerance_m)
+        _check_float("camera_height_m", self.camera_height_m)
 
         if 2 * self.max_disparity >= self.width:
             raise ValueError(
@@ -203,6 +223,11 @@ class StereoConfig:
         return step / 2 if self.half_disparities else step
 
     @property
+    def geometry_check(self):
+        """Whether the post filter checks the geometry of a peak (``min_object_height_m``)."""
+        return self.min_object_height_m is not None
+
+    @property
     def roi_box(self):
         """The region of interest as ``(x0, y0, x1, y1)``, the whole frame when ``roi`` is None."""
         return self.roi if self.roi is not None else (0, 0, self.width, self.height)
@@ -225,6 +250,13 @@ class StereoConfig:
         if name not in PRESETS:
             raise ValueError(f"preset must be one of {', '.join(PRESETS)}, not {name!r}")
         return cls(**{**PRESETS[name], **changes})
+
+    @property
+    def preset_name(self):
+        """The preset whose every field this configuration has (:data:`PRESETS`; other fields,
+        such as the size, may differ), ``None`` when it has none's."""
+        return next((name for name, values in PRESETS.items()
+                     if all(getattr(self, k) == v for k, v in values.items())), None)
 
     def replace(self, **changes):
         """A copy with some fields changed, validated again."""
@@ -255,10 +287,14 @@ class StereoConfig:
 #: for them on the tuning seeds (``scripts/sweep_defaults.py --every-metre``: window ±1 step,
 #: threshold 20): the defaults, chosen by docs/results/evaluation.md (lead vehicle found within
 #: ±1 px in 99.7 % of the scenes against the paper rule's 89.5 %). ``paper``: the paper's rules,
-#: whole-pixel disparities, with the threshold chosen for them (12).
+#: whole-pixel disparities, with the threshold chosen for them (12). ``robust``: the half
+#: preset with the geometry check of the peak (docs/model.md §3.1), its height and road
+#: tolerance chosen on cluttered scenes of the tuning seeds (``scripts/sweep_geometry.py``).
 PRESETS = {
-    "half": {"half_disparities": True, "histogram_threshold": 20},
-    "paper": {"half_disparities": False, "histogram_threshold": 12},
+    "half": {"half_disparities": True, "histogram_threshold": 20, "min_object_height_m": None},
+    "paper": {"half_disparities": False, "histogram_threshold": 12, "min_object_height_m": None},
+    "robust": {"half_disparities": True, "histogram_threshold": 20, "min_object_height_m": 0.5,
+               "road_tolerance_m": 0.5},
 }
 
 

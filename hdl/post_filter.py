@@ -6,9 +6,16 @@ from amaranth.lib.wiring import In, Out
 
 from .config import require_config
 from .matcher import match_layout
-from .tables import DISTANCE_BITS, distance_table, lateral_limit_table
+from .tables import (
+    DISTANCE_BITS,
+    distance_table,
+    lateral_limit_table,
+    object_rows_table,
+    road_row_table,
+)
 
-__all__ = ["PostFilter", "result_layout", "histogram_layout", "max_cycles_to_done"]
+__all__ = ["PostFilter", "result_layout", "histogram_layout", "histogram_fields",
+           "max_cycles_to_done"]
 
 
 def result_layout(config):
@@ -23,8 +30,19 @@ def result_layout(config):
 
 
 def histogram_layout(config):
-    """One bin of the histogram stream: ``count`` of bin ``d``, ``first`` on ``d = 0``."""
-    return data.StructLayout({"count": range(config.width * config.height + 1), "first": 1})
+    """One bin of the histogram stream: ``count`` of bin ``d``, ``first`` on ``d = 0``; with the
+    geometry check also ``top`` and ``bottom``, the first and last row of its pixels (0 and 0
+    for an empty bin; :func:`trinocular.sim.model.histogram_extents`)."""
+    fields = {"count": range(config.width * config.height + 1), "first": 1}
+    if config.geometry_check:
+        fields.update(top=range(config.height), bottom=range(config.height))
+    return data.StructLayout(fields)
+
+
+def histogram_fields(config):
+    """The fields of a :func:`histogram_layout` bin besides ``first``: ``count``, and with the
+    geometry check ``top`` and ``bottom``."""
+    return [name for name in histogram_layout(config).members if name != "first"]
 
 
 def max_cycles_to_done(config):
@@ -55,6 +73,11 @@ class PostFilter(wiring.Component):
        (``2w + 2`` cycles or fewer);
     3. the distance-table lookup; ``result`` is updated and ``done`` is high for one cycle;
     4. *read out*, ``H[0 … Dmax]`` leave on ``histogram`` and are cleared, one per cycle.
+
+    With the geometry check (``min_object_height_m``, docs/model.md §3.1) two more memories
+    hold each bin's first and last row while counting (written, never compared: rows arrive
+    in order), the scan reads them with two tables by bin and passes over a candidate that
+    does not stand on the road, and the read-out sends them with the counts.
 
     After reset the bins are cleared first, in case a reset came while a frame was being
     counted: ``clearing`` is high for ``Dmax + 1`` cycles, and no pixel may arrive meanwhile
@@ -132,6 +155,25 @@ class PostFilter(wiring.Component):
         m.submodules.distances = distances = memory.Memory(
             shape=DISTANCE_BITS, depth=dmax + 1, init=[int(v) for v in distance_table(c)])
         distance_port = distances.read_port(domain="comb")
+        geometry = c.geometry_check
+        if geometry:
+            # Small memories in LUTs (read into flip-flops), not block RAMs: a block RAM's
+            # clock-to-output time leaves no room for the comparisons in the cycle after.
+            # (The two tables, ROMs, become logic.)
+            row_shape = range(height)
+            small = {"ram_style": "distributed"}
+            table = {"rom_style": "logic"}
+            m.submodules.tops = tops = memory.Memory(shape=row_shape, depth=dmax + 1, init=[],
+                                                     attrs=small)
+            m.submodules.bottoms = bottoms = memory.Memory(shape=row_shape, depth=dmax + 1,
+                                                           init=[], attrs=small)
+            m.submodules.rows_needed = rows_needed = memory.Memory(
+                shape=row_shape, depth=dmax + 1, init=[int(v) for v in object_rows_table(c)],
+                attrs=table)
+            m.submodules.road_rows = road_rows = memory.Memory(
+                shape=row_shape, depth=dmax + 1, init=[int(v) for v in road_row_table(c)],
+                attrs=table)
+            top_write, bottom_write = tops.write_port(), bottoms.write_port()
 
         # --- counting, while the map streams in ---------------------------------------------
         x = Signal(range(width))
@@ -165,12 +207,14 @@ class PostFilter(wiring.Component):
         a_d = Signal.like(d_in)
         a_counted = Signal()
         a_last = Signal()
+        a_y = Signal.like(y)
         b_d = Signal.like(d_in)
         b_counted = Signal()
         b_last = Signal()
+        b_y = Signal.like(y)
         b_count = Signal(count_shape)
-        m.d.sync += [a_d.eq(d_in), a_counted.eq(counted), a_last.eq(last),
-                     b_d.eq(a_d), b_counted.eq(a_counted), b_last.eq(a_last),
+        m.d.sync += [a_d.eq(d_in), a_counted.eq(counted), a_last.eq(last), a_y.eq(py),
+                     b_d.eq(a_d), b_counted.eq(a_counted), b_last.eq(a_last), b_y.eq(a_y),
                      b_count.eq(Mux(b_counted & (b_d == a_d), b_count + 1, add_port.data))]
         m.d.comb += [add_port.addr.eq(a_d), self.busy.eq(a_last | b_last)]
 
@@ -183,7 +227,7 @@ class PostFilter(wiring.Component):
         scan_add, scan_sub, scan_key = (bins.read_port() for _ in range(3))
         # (The scan stops when the candidate reaches min_disparity >= 0: d1 >= -2, d0 >= -3.)
         j = Signal(range(-w - 3, dmax + 2))      # stage 0: the bin added
-        d0 = Signal(range(-w - 3, dmax + w + 1))  # j + w
+        d0 = Signal(range(-w - 3, dmax + w + 2))  # j + w
         far = Signal(range(-3, dmax + 2 * w + 2))  # j + 2w + 1
         add_ok = Signal()                        # stage 1: which of the reads are in 0 … Dmax
         sub_ok = Signal()
@@ -217,6 +261,13 @@ class PostFilter(wiring.Component):
         # the bin read out after), scan_sub `far`, scan_key `d0` (the key while scanning, the
         # bin probed while locating).
         m.d.comb += [scan_add.addr.eq(j), scan_sub.addr.eq(far), scan_key.addr.eq(d0)]
+        # The geometry check's reads follow scan_key (d0): the bin's rows and its two limits
+        # in the scan, its rows in the read-out (where d0 counts up with j).
+        upright = [Signal(), Signal()]           # stage 1's bin stands; the candidate's
+        if geometry:
+            geo_ports = [mem.read_port() for mem in (tops, bottoms, rows_needed, road_rows)]
+            m.d.comb += [port.addr.eq(d0) for port in geo_ports]
+            top_data, bottom_data, need_data, road_data = (port.data for port in geo_ports)
 
         bin_out = Signal()                       # read-out: scan_add is reading a bin
         bin_out_first = Signal()
@@ -224,6 +275,11 @@ class PostFilter(wiring.Component):
                      self.histogram.payload.first.eq(bin_out_first)]
         with m.If(bin_out):
             m.d.sync += self.histogram.payload.count.eq(scan_add.data)
+            if geometry:
+                # An empty bin's rows are stale: sent as 0.
+                held = scan_add.data != 0
+                m.d.sync += [self.histogram.payload.top.eq(Mux(held, top_data, 0)),
+                             self.histogram.payload.bottom.eq(Mux(held, bottom_data, 0))]
         with m.FSM():
             with m.State("CLEAR"):
                 # After a reset the bins may hold part of a frame (memories keep their
@@ -237,6 +293,12 @@ class PostFilter(wiring.Component):
             with m.State("COUNT"):
                 m.d.comb += [write.addr.eq(b_d), write.data.eq(b_count + 1),
                              write.en.eq(b_counted)]
+                if geometry:
+                    # A bin's first pixel sets its top row, every pixel its bottom row.
+                    m.d.comb += [top_write.addr.eq(b_d), top_write.data.eq(b_y),
+                                 top_write.en.eq(b_counted & (b_count == 0)),
+                                 bottom_write.addr.eq(b_d), bottom_write.data.eq(b_y),
+                                 bottom_write.en.eq(b_counted)]
                 with m.If(b_last):
                     # Stages 1 and 2 start empty: keys of 0 at d above Dmax + w.
                     m.d.sync += [j.eq(dmax), d0.eq(dmax + w), far.eq(dmax + 2 * w + 1),
@@ -245,7 +307,8 @@ class PostFilter(wiring.Component):
                                  candidate_ok.eq(0), scan_over.eq(0), strong.eq(0),
                                  rising.eq(0),
                                  running_sum.eq(0), found.eq(0),
-                                 *[k.eq(0) for k in keys]]
+                                 *[k.eq(0) for k in keys],
+                                 *([u.eq(0) for u in upright] if geometry else [])]
                     m.next = "SCAN"
 
             with m.State("SCAN"):
@@ -268,9 +331,20 @@ class PostFilter(wiring.Component):
                 with m.If(key_ok):
                     m.d.comb += [here.hw.eq(hw), here.h.eq(scan_key.data)]
                 m.d.sync += [running_sum.eq(hw), keys[0].eq(here), keys[1].eq(keys[0])]
+                if geometry:
+                    # Stage 1's bin stands on the road: it holds pixels, they span the height
+                    # and reach down to the road row (docs/model.md §3.1).
+                    m.d.sync += [
+                        upright[0].eq(key_ok & (scan_key.data != 0) &
+                                      (bottom_data - top_data >= need_data) &
+                                      (bottom_data >= road_data)),
+                        upright[1].eq(upright[0]),
+                    ]
+                else:
+                    m.d.comb += upright[1].eq(1)
                 # The peak rule at the candidate d + 1: key(d+1) > key(d+2), >= key(d).
                 passes = (strong & rising & (keys[1].as_value() >= keys[0].as_value()) &
-                          candidate_ok)
+                          candidate_ok & upright[1])
                 with m.If(passes):
                     m.d.sync += [found.eq(1), peak.eq(candidate), peak_count.eq(keys[1].hw),
                                  d0.eq(probe_start), high.eq(probe_start),
@@ -302,6 +376,7 @@ class PostFilter(wiring.Component):
                     self.done.eq(1),
                     readout.eq(0),
                     j.eq(0),
+                    d0.eq(0),
                 ]
                 m.next = "READOUT"
 
@@ -311,7 +386,7 @@ class PostFilter(wiring.Component):
                 m.d.comb += [self.busy.eq(1),
                              write.addr.eq(readout), write.data.eq(0), write.en.eq(1)]
                 m.d.sync += [bin_out.eq(1), bin_out_first.eq(readout == 0),
-                             readout.eq(readout + 1), j.eq(j + 1)]
+                             readout.eq(readout + 1), j.eq(j + 1), d0.eq(d0 + 1)]
                 with m.If(readout == dmax):
                     m.next = "COUNT"
         return m

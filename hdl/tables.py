@@ -10,7 +10,7 @@ import numpy as np
 __all__ = [
     "SUM_BITS", "ADDRESS_BITS", "PROM_DEPTH", "GRADIENT_BITS", "GRADIENT_MAX",
     "DISTANCE_BITS", "prom_address", "gradient_table", "sobel_table", "distance_table",
-    "lateral_limit_table",
+    "lateral_limit_table", "object_rows_table", "road_row_table",
 ]
 
 #: Bits of a column sum ``NW + 2W + SW`` of 8-bit pixels (at most 1020).
@@ -123,3 +123,34 @@ def lateral_limit_table(config):
     limit = np.floor(2.0 * config.lane_half_width_m * step
                      / (config.baseline_m * config.steps_per_pixel) + 1e-9)
     return np.minimum(limit, 2 * config.width).astype(np.int64)
+
+
+def _rows_per_metre(config):
+    """Rows an upright object spans per metre of its height, by disparity step: ``d / B``."""
+    return np.arange(config.disparities, dtype=np.float64) / (
+        config.baseline_m * config.steps_per_pixel)
+
+
+def object_rows_table(config):
+    """The geometry check's height test by disparity step (docs/model.md §3.1): the least
+    ``bottom − top`` a peak's bin must span, ``ceil(min(min_object_height_m · d / B, H / 2)) − 1``
+    (never below 0), so that the test is ``bottom − top >= table[d]`` in integers for the model
+    and the gateware alike. All zeros without the check."""
+    if not config.geometry_check:
+        return np.zeros(config.disparities, dtype=np.int64)
+    rows = np.minimum(config.min_object_height_m * _rows_per_metre(config), config.height / 2)
+    return np.maximum(np.ceil(rows - 1e-9) - 1, 0).astype(np.int64)
+
+
+def road_row_table(config):
+    """The geometry check's road test by disparity step (docs/model.md §3.1): the highest row
+    a peak's lowest counted pixel may lie in, ``ceil(min(cy + camera_height_m · d / B, H − 1)
+    − road_tolerance_m · d / B)`` clipped to ``0 … H − 1`` (``cy = (H − 1) / 2``), so that the
+    test is ``bottom >= table[d]``. All zeros without the check."""
+    if not config.geometry_check:
+        return np.zeros(config.disparities, dtype=np.int64)
+    per_m = _rows_per_metre(config)
+    road = np.minimum((config.height - 1) / 2 + config.camera_height_m * per_m,
+                      config.height - 1)
+    row = np.ceil(road - config.road_tolerance_m * per_m - 1e-9)
+    return np.clip(row, 0, config.height - 1).astype(np.int64)

@@ -11,6 +11,8 @@ Runs, each through `trinocular.sim.synth` exactly as `trinocular synth` does:
 * ``paper_640x480_85k``: the paper's configuration at 640 x 480 on ECP5-85k;
 * ``half_25k``: the paper's configuration with half-pixel disparities (the ``half`` preset, the
   defaults) on ECP5-25k;
+* ``robust_25k``: the ``robust`` preset (half pixels and the geometry check of the peak) on
+  ECP5-25k;
 * ``asic_matcher``, ``asic_core``: NAND2 equivalents of the matcher alone and of the whole core
   (paper's configuration), memories listed apart;
 * ``tracker_25k``, ``asic_tracker``: the gap tracker after the core (``hdl/tracker.py``) on
@@ -33,12 +35,14 @@ PAPER = StereoConfig.preset("paper")
 KEEP_UP = PAPER.replace(parallel_disparities=8, overlap_frames=True)
 LARGE = PAPER.replace(width=640, height=480)
 HALF = StereoConfig.preset("half")      # the defaults
+ROBUST = StereoConfig.preset("robust")
 
 RUNS = {
     "paper_25k": lambda: synthesize(PAPER, device="ecp5-25k"),
     "keep_up_85k": lambda: synthesize(KEEP_UP, device="ecp5-85k"),
     "paper_640x480_85k": lambda: synthesize(LARGE, device="ecp5-85k"),
     "half_25k": lambda: synthesize(HALF, device="ecp5-25k"),
+    "robust_25k": lambda: synthesize(ROBUST, device="ecp5-25k"),
     "asic_matcher": lambda: synthesize_asic(PAPER, unit="matcher"),
     "asic_core": lambda: synthesize_asic(PAPER, unit="core"),
     "tracker_25k": lambda: synthesize(PAPER, device="ecp5-25k", unit="tracker"),
@@ -51,6 +55,7 @@ def _fpga_row(name, r):
     used = r["utilisation"]
     overlap = ", overlapping" if c["overlap_frames"] else ""
     overlap += ", half-pixel" if c.get("half_disparities") else ""
+    overlap += ", geometry check" if c.get("min_object_height_m") is not None else ""
     return (f"| {name} | {c['width']}×{c['height']}, Dmax {c['max_disparity']}, "
             f"P = {c['parallel_disparities']}{overlap} | {r['device']} | "
             f"**{r['fmax_mhz']:.1f}** "
@@ -76,7 +81,7 @@ def write_report(results, out):
         "frames/s | LUT mapper |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for name in ("half_25k", "paper_25k", "keep_up_85k", "paper_640x480_85k"):
+    for name in ("half_25k", "robust_25k", "paper_25k", "keep_up_85k", "paper_640x480_85k"):
         if name in results:
             lines.append(_fpga_row(name, results[name]))
     targets = [("half_25k", "the defaults (half-pixel disparities) on ECP5-25k: Fmax ≥ 100 MHz, "

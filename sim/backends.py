@@ -9,7 +9,7 @@ import sys
 
 from ..hdl.tables import distance_table
 from .model import CAMERAS, run_model, window_histogram
-from .result import StereoResult
+from .result import EXTENT_MAPS, StereoResult
 
 __all__ = ["BACKENDS", "GATEWARE_STAGES", "run_numpy", "run_amaranth", "run_verilator"]
 
@@ -84,6 +84,9 @@ def _from_frame(config, backend, frame):
     maps["multi"] = frame["multi"]
     maps["histogram"] = frame["histogram"]
     maps["windowed_histogram"] = window_histogram(frame["histogram"], config)
+    for name in EXTENT_MAPS:
+        if name in frame:
+            maps[name] = frame[name]
     r = frame["result"]
     extra = {"stages_in_gateware": list(GATEWARE_STAGES), "cycles": frame["cycles"]}
     return StereoResult(config=config, backend=backend, maps=maps,

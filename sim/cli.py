@@ -36,6 +36,11 @@ _FIELD_HELP = {
     "min_disparity": "smallest disparity, in pixels, the peak search considers",
     "roi": "histogram region of interest X0,Y0,X1,Y1 (half-open) or 'none'",
     "lane_half_width_m": "lateral gate of the histogram in metres, or 'none'",
+    "min_object_height_m": "geometry check of the peak: least height in metres its pixels "
+                           "span, standing on the road, or 'none' (off)",
+    "road_tolerance_m": "geometry check: how far above the road, in metres, a peak's lowest "
+                        "pixel may lie",
+    "camera_height_m": "height of the cameras above the road in metres (the geometry check)",
     "baseline_m": "camera baseline in metres",
     "focal_px": "focal length in pixels",
 }

@@ -17,9 +17,10 @@ from amaranth.sim import Simulator
 from ..hdl.core import CAMERAS, ERROR_LAYOUT, StereoCore
 from ..hdl.feature_extractor import FeatureExtractor
 from ..hdl.matcher import Matcher
-from ..hdl.post_filter import PostFilter
+from ..hdl.post_filter import PostFilter, histogram_fields
 from ..hdl.raster import EDGE_LAYOUT, input_layout
 from ..hdl.tables import GRADIENT_BITS
+from .result import EXTENT_MAPS
 
 __all__ = [
     "CLOCK_PERIOD", "gap_pattern", "stream_put", "collect", "decoder", "simulate", "raster",
@@ -445,6 +446,7 @@ def run_core(config, triplets, *, gaps=0.0, stalls=0.0, seed=0, wait_ready=True,
     started = []            # cycle of each frame's first pixel (on the first camera to send)
     sent = []
     pixel_log, histograms, results, map_ends = [], [], [], []
+    bin_fields = histogram_fields(config)
     feature_log = {camera: {port: [] for port in FEATURE_PORTS} for camera in CAMERAS}
     done = [0] * len(CAMERAS)      # frames each camera has sent
 
@@ -513,7 +515,7 @@ def run_core(config, triplets, *, gaps=0.0, stalls=0.0, seed=0, wait_ready=True,
         async for _, _, valid, payload in ctx.tick().sample(core.histogram.valid,
                                                             core.histogram.payload):
             if valid and histograms:
-                histograms[-1].append(int(payload.count))
+                histograms[-1].append([int(getattr(payload, name)) for name in bin_fields])
 
     def feature_consumer(camera, port):
         stream_ = getattr(core.extractors[camera], port)
@@ -575,14 +577,17 @@ def run_core(config, triplets, *, gaps=0.0, stalls=0.0, seed=0, wait_ready=True,
         if len(raw) != pixels or k >= len(results):
             raise RuntimeError(f"frame {number} incomplete: {len(raw)} of {pixels} pixels")
         disparity, multi = _maps_of(raw, config, layout)
+        bins = (np.array(histograms[k], dtype=np.int64).T
+                if len(histograms[k]) == config.disparities else None)
         index = (number - 1) % 256
         timing = timed and index < len(started)
         frames.append({
             "frame": number,
             "disparity": disparity,
             "multi": multi,
-            "histogram": (np.array(histograms[k], dtype=np.int64)
-                          if len(histograms[k]) == config.disparities else None),
+            "histogram": bins[0] if bins is not None else None,
+            **({name: bins[n] if bins is not None else None
+                for n, name in enumerate(EXTENT_MAPS, 1)} if config.geometry_check else {}),
             "result": {name: value for name, value in results[k].items()
                        if name not in ("fault", "latest")},
             "fault": results[k]["fault"],
@@ -674,8 +679,10 @@ def run_matcher(config, frames, *, gaps=0.0, stalls=0.0, seed=0, delays=None):
 def run_post_filter(config, disparities):
     """Run D maps (−1 where no match) through the :class:`~trinocular.hdl.post_filter.PostFilter`.
 
-    Returns one ``(result dict, histogram, cycles from the last pixel to done)`` per map.
+    Returns one ``(result dict, histogram, cycles from the last pixel to done, extents)`` per
+    map; ``extents`` holds :data:`EXTENT_MAPS` with the geometry check, else nothing.
     """
+    bin_fields = histogram_fields(config)
     dut = PostFilter(config)
     layout = dut.i.payload.shape()
     out = []
@@ -702,12 +709,14 @@ def run_post_filter(config, disparities):
                 out.append([{"nearest_disparity": int(result.nearest_disparity),
                              "found": bool(result.found), "peak_count": int(result.peak_count),
                              "distance_cm": int(result.distance_cm)}, None,
-                            clock[0] - 1 - last_pixel[len(out)]])
+                            clock[0] - 1 - last_pixel[len(out)], {}])
             if valid:
                 histogram = [] if payload.first else histogram
-                histogram.append(int(payload.count))
+                histogram.append([int(getattr(payload, name)) for name in bin_fields])
                 if len(histogram) == config.disparities:
-                    out[-1][1] = np.array(histogram, dtype=np.int64)
+                    bins = np.array(histogram, dtype=np.int64).T
+                    out[-1][1] = bins[0]
+                    out[-1][3] = dict(zip(EXTENT_MAPS, bins[1:]))
 
     async def finisher(ctx):
         while len(out) < len(disparities) or out[-1][1] is None:

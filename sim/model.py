@@ -14,7 +14,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..hdl.config import StereoConfig
-from ..hdl.tables import distance_table, gradient_table, lateral_limit_table, prom_address
+from ..hdl.tables import (
+    distance_table,
+    gradient_table,
+    lateral_limit_table,
+    object_rows_table,
+    prom_address,
+    road_row_table,
+)
 
 __all__ = [
     "column_sums", "gradient", "thin", "segment_filter", "features", "widen", "match",
@@ -198,18 +205,56 @@ def match(right, center, left, config):
 
 # --- §4.1 post filtering -------------------------------------------------------------------------
 
+def _counted(disparity, config):
+    """``(steps, rows)`` of the pixels the histogram counts: those with a match, inside
+    ``config.roi``, that pass the lateral gate (``lateral_limit_table``)."""
+    x0, y0, x1, y1 = config.roi_box
+    region = disparity[y0:y1, x0:x1]
+    offset = np.abs(2 * np.arange(x0, x1) - (config.width - 1))[np.newaxis, :]
+    limit = lateral_limit_table(config)
+    counted = (region != NO_MATCH) & (offset <= limit[np.maximum(region, 0)])
+    rows = np.broadcast_to(np.arange(y0, y1)[:, np.newaxis], region.shape)
+    return region[counted].astype(np.int64), rows[counted].astype(np.int64)
+
+
 def histogram(disparity, config):
     """``H[d]``: matched pixels of disparity step ``d`` inside the region of interest (§4.1).
 
     A pixel counts if it has a match, lies inside ``config.roi`` and passes the lateral gate
     (:func:`~trinocular.hdl.tables.lateral_limit_table`): ``|2x − (W−1)| <= limit[d]``.
     """
-    x0, y0, x1, y1 = config.roi_box
-    region = disparity[y0:y1, x0:x1]
-    offset = np.abs(2 * np.arange(x0, x1) - (config.width - 1))[np.newaxis, :]
-    limit = lateral_limit_table(config)
-    counted = (region != NO_MATCH) & (offset <= limit[np.maximum(region, 0)])
-    return np.bincount(region[counted].ravel(), minlength=config.disparities).astype(np.int64)
+    steps, _ = _counted(disparity, config)
+    return np.bincount(steps, minlength=config.disparities).astype(np.int64)
+
+
+def histogram_extents(disparity, config):
+    """``(top, bottom)``: the first and the last row of the pixels ``H[d]`` counts, by bin
+    (beyond the paper, the geometry check of docs/model.md §3.1); 0 and 0 for an empty bin.
+
+    The map arrives in raster order, so ``top`` is the row of a bin's first pixel and
+    ``bottom`` that of its last: the gateware writes them without comparing.
+    """
+    steps, rows = _counted(disparity, config)
+    top = np.zeros(config.disparities, np.int64)
+    bottom = np.zeros(config.disparities, np.int64)
+    first = np.full(config.disparities, config.height, np.int64)
+    np.minimum.at(first, steps, rows)
+    np.maximum.at(bottom, steps, rows)
+    seen = first < config.height
+    top[seen] = first[seen]
+    return top, bottom
+
+
+def standing(hist, top, bottom, config):
+    """Which bins pass the geometry check (docs/model.md §3.1): they hold pixels that span at
+    least ``min_object_height_m`` (``tables.object_rows_table``) and reach down to within
+    ``road_tolerance_m`` of the road (``tables.road_row_table``).
+    An upright object standing on the road at that distance passes; a phantom of chance
+    coincidences near the horizon does not. Every bin passes without the check."""
+    if not config.geometry_check:
+        return np.ones(config.disparities, bool)
+    return ((np.asarray(hist) > 0) & (bottom - top >= object_rows_table(config)) &
+            (bottom >= road_row_table(config)))
 
 
 def window_histogram(hist, config):
@@ -240,7 +285,7 @@ class PeakResult:
     peak_count: int
 
 
-def nearest_peak(hist, windowed, config):
+def nearest_peak(hist, windowed, config, upright=None):
     """The nearest object: the largest-d peak of ``Hw`` above the threshold (§4.1, figure 2).
 
     1. *Detection.* Each bin is ranked by the pair ``key(d) = (Hw[d], H[d])``, compared
@@ -249,6 +294,8 @@ def nearest_peak(hist, windowed, config):
        ``min_step``), the first ``d*`` with ``Hw[d*] > histogram_threshold``,
        ``key(d*) > key(d*+1)`` and ``key(d*) >= key(d*−1)`` is the nearest peak; bins outside
        ``0 … Dmax`` have key ``(0, 0)``. Remaining ties go to the nearest bin, the safe side.
+       With the geometry check (beyond the paper, ``upright``: :func:`standing` by bin) ``d*``
+       must also pass it; a candidate that does not is passed over and the scan goes on.
     2. *Location.* The reported disparity is the bin of the largest ``H`` inside the peak's
        window ``d*−w … d*+w`` (within ``min_disparity … Dmax``), ties to the nearest bin.
 
@@ -267,9 +314,14 @@ def nearest_peak(hist, windowed, config):
     key = list(zip(np.concatenate([[0], hw, [0]]).tolist(),
                    np.concatenate([[0], hist, [0]]).tolist()))
     w = config.histogram_window
+    if upright is None:
+        if config.geometry_check:
+            raise ValueError("the geometry check needs the bins' extents: pass upright")
+        upright = np.ones(config.disparities, bool)
     for d in range(config.max_step, config.min_step - 1, -1):
         here = key[d + 1]
-        if here[0] > config.histogram_threshold and here > key[d + 2] and here >= key[d]:
+        if (here[0] > config.histogram_threshold and here > key[d + 2] and here >= key[d] and
+                upright[d]):
             window = range(min(d + w, config.max_step), max(d - w, config.min_step) - 1, -1)
             best = max(window, key=lambda k: hist[k])  # first of equals: the nearest
             return PeakResult(best, True, here[0])
@@ -284,7 +336,8 @@ class ModelResult:
 
     ``maps`` holds ``gradient_{cam}`` (int8), ``edges_{cam}_{pos,neg}``,
     ``segments_{cam}_{pos,neg}`` (bool), ``disparity`` (int16, −1 where no match), ``multi``
-    (bool), ``histogram`` and ``windowed_histogram`` (int64).
+    (bool), ``histogram`` and ``windowed_histogram`` (int64), and with the geometry check
+    ``histogram_top`` and ``histogram_bottom`` (int64, :func:`histogram_extents`).
     """
 
     config: StereoConfig
@@ -302,11 +355,20 @@ class ModelResult:
         return int(distance_table(self.config)[self.peak.disparity]) if self.peak.found else 0
 
 
-def post_filter(disparity, config):
-    """Post filtering of a disparity map (§4.1): ``(histogram, windowed histogram, peak)``."""
+def post_filter(disparity, config, extents=None):
+    """Post filtering of a disparity map (§4.1): ``(histogram, windowed histogram, peak)``.
+
+    With the geometry check, ``extents`` (a dict) receives ``histogram_top`` and
+    ``histogram_bottom`` (:func:`histogram_extents`)."""
     hist = histogram(disparity, config)
     windowed = window_histogram(hist, config)
-    return hist, windowed, nearest_peak(hist, windowed, config)
+    upright = None
+    if config.geometry_check:
+        top, bottom = histogram_extents(disparity, config)
+        upright = standing(hist, top, bottom, config)
+        if extents is not None:
+            extents.update(histogram_top=top, histogram_bottom=bottom)
+    return hist, windowed, nearest_peak(hist, windowed, config, upright)
 
 
 def stereo(config, segments):
@@ -317,9 +379,10 @@ def stereo(config, segments):
     ``windowed_histogram``; ``peak`` is the :class:`PeakResult`.
     """
     disparity, multi = match(segments["right"], segments["center"], segments["left"], config)
-    hist, windowed, peak = post_filter(disparity, config)
+    extents = {}
+    hist, windowed, peak = post_filter(disparity, config, extents)
     maps = {"disparity": disparity, "multi": multi, "histogram": hist,
-            "windowed_histogram": windowed}
+            "windowed_histogram": windowed, **extents}
     return maps, peak
 
 

@@ -11,7 +11,8 @@ import numpy as np
 
 from ..hdl.config import StereoConfig
 
-__all__ = ["InputError", "StereoResult", "MAP_DTYPES", "write_atomically", "staged_folder"]
+__all__ = ["InputError", "StereoResult", "MAP_DTYPES", "EXTENT_MAPS", "map_dtypes",
+           "write_atomically", "staged_folder"]
 
 #: Every map a run writes as ``.npy``, with its dtype.
 MAP_DTYPES = {
@@ -25,6 +26,16 @@ MAP_DTYPES = {
     "histogram": np.int64,
     "windowed_histogram": np.int64,
 }
+#: The maps of the geometry check (``StereoConfig.min_object_height_m``): each bin's first and
+#: last row, in the order the histogram stream sends them after the count.
+EXTENT_MAPS = ("histogram_top", "histogram_bottom")
+
+
+def map_dtypes(config):
+    """Every map a run of ``config`` writes, with its dtype: :data:`MAP_DTYPES`, and
+    :data:`EXTENT_MAPS` with the geometry check."""
+    extents = {name: np.int64 for name in EXTENT_MAPS} if config.geometry_check else {}
+    return {**MAP_DTYPES, **extents}
 
 
 class InputError(Exception):
@@ -142,6 +153,7 @@ class StereoResult:
             "multi_pixels": self.multi_pixels,
             "backend": self.backend,
             **self.extra,
+            "preset": self.config.preset_name,
             "config": self.config.to_dict(),
         }
 
@@ -157,7 +169,7 @@ class StereoResult:
         stale = out / "result.json"
         if stale.exists():
             stale.unlink()
-        for name, dtype in MAP_DTYPES.items():
+        for name, dtype in map_dtypes(self.config).items():
             np.save(out / f"{name}.npy", np.asarray(self.maps[name], dtype=dtype))
         if pictures and center is not None:
             from . import pictures as pics

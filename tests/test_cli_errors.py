@@ -104,6 +104,9 @@ def command(name, triplet, work, *extra):
     (["--overlap-frames", "maybe"], ["argument --overlap-frames: not yes or no: 'maybe'"]),
     (["--half-disparities", "maybe"], ["argument --half-disparities: not yes or no: 'maybe'"]),
     (["--preset", "fast"], ["argument --preset: invalid choice: 'fast'"]),
+    (["--min-object-height-m", "-0.5"], ["min_object_height_m must be a positive number"]),
+    (["--road-tolerance-m", "none"], ["argument --road-tolerance-m: not a number: 'none'"]),
+    (["--camera-height-m", "0"], ["camera_height_m must be a positive number, not 0.0"]),
     (["--no-such-flag"], ["unrecognized arguments: --no-such-flag"]),
 ])
 def test_bad_configuration(capsys, triplet, work, name, flags, fragments):
@@ -415,9 +418,17 @@ def test_the_half_preset_and_a_flag_over_it(capsys, triplet, tmp_path):
     assert result["disparity_step"] == 0.5 and result["config"]["half_disparities"]
     assert result["config"]["histogram_threshold"] == 20
     assert result["nearest_disparity"] == result["nearest_step"] / 2
+    assert result["preset"] == "half"
     status, stdout, _ = call(capsys, *COMMANDS["run"](triplet, tmp_path / "again"), "--preset",
                              "half", "--histogram-threshold", "7", "--json")
     assert status == 0 and json.loads(stdout)["config"]["histogram_threshold"] == 7
+    assert json.loads(stdout)["preset"] is None             # no preset has that threshold
+    for preset in ("paper", "robust"):
+        status, stdout, _ = call(capsys, *COMMANDS["run"](triplet, tmp_path / preset),
+                                 "--preset", preset, "--json")
+        result = json.loads(stdout)
+        assert status == 0 and result["preset"] == preset
+        assert result["config"]["min_object_height_m"] == (0.5 if preset == "robust" else None)
 
 
 def test_result_json_of_a_complete_folder(capsys, triplet, tmp_path):

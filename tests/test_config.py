@@ -5,7 +5,7 @@ import re
 
 import pytest
 
-from trinocular.hdl.config import StereoConfig
+from trinocular.hdl.config import PRESETS, StereoConfig
 
 
 def test_defaults_are_the_papers_system_with_half_pixel_disparities():
@@ -47,6 +47,9 @@ def test_frozen():
     ("baseline_m", 0, "baseline_m must be a positive number, not 0"),
     ("focal_px", float("inf"), "focal_px must be a positive number, not inf"),
     ("lane_half_width_m", -1.0, "lane_half_width_m must be a positive number, not -1.0"),
+    ("min_object_height_m", 0.0, "min_object_height_m must be a positive number, not 0.0"),
+    ("road_tolerance_m", None, "road_tolerance_m must be a positive number, not None"),
+    ("camera_height_m", float("inf"), "camera_height_m must be a positive number, not inf"),
     ("roi", (0, 0, 10), "roi must be None or a tuple (x0, y0, x1, y1) of 4 integers, "
                         "not (0, 0, 10)"),
 ])
@@ -103,5 +106,14 @@ def test_presets():
     half = StereoConfig.preset("half", width=64, max_disparity=12)
     assert half.half_disparities and half.histogram_threshold == 20 and half.width == 64
     assert StereoConfig.preset("half", histogram_threshold=12).histogram_threshold == 12
-    with pytest.raises(ValueError, match="^preset must be one of half, paper, not 'fast'$"):
+    robust = StereoConfig.preset("robust")
+    assert robust == StereoConfig(min_object_height_m=0.5, road_tolerance_m=0.5)
+    for name in PRESETS:
+        assert StereoConfig.preset(name, width=64, max_disparity=12).preset_name == name
+    assert StereoConfig(histogram_threshold=7).preset_name is None
+    assert robust.geometry_check and not StereoConfig().geometry_check
+    # A preset states every field it sets, so that a flag beside it overrides only that one.
+    assert StereoConfig.preset("paper", min_object_height_m=0.5).geometry_check
+    with pytest.raises(ValueError,
+                       match="^preset must be one of half, paper, robust, not 'fast'$"):
         StereoConfig.preset("fast")

@@ -13,7 +13,7 @@ from trinocular.hdl.tracker import GapTracker, TrackerParams
 from trinocular.sim import api, verilated
 from trinocular.sim.drive import run_core
 from trinocular.sim.export import make_unit, to_verilog
-from trinocular.sim.result import MAP_DTYPES
+from trinocular.sim.result import map_dtypes
 from trinocular.sim.scene import SceneSpec, render_scene
 
 from conftest import SMALL, tsukuba_triplet
@@ -26,7 +26,7 @@ PAPER = StereoConfig.preset("paper")       # whole pixels
 
 def assert_same_maps(result, reference):
     assert result.maps.keys() == reference.maps.keys()
-    for name in MAP_DTYPES:
+    for name in map_dtypes(result.config):
         np.testing.assert_array_equal(result.maps[name], reference.maps[name], err_msg=name)
         assert result.maps[name].dtype == reference.maps[name].dtype, name
     assert (result.found, result.nearest_step, result.peak_count, result.distance_cm,
@@ -76,6 +76,22 @@ def test_full_frame_of_either_rule_equals_the_model(full_build, distance):
         assert not paper.found
     else:
         assert paper.found and abs(paper.nearest_disparity - true_px) <= 1
+
+
+def test_full_frame_of_the_robust_preset_on_a_cluttered_road_equals_the_model():
+    # The geometry check (docs/model.md §3.1) at 256 x 256: every map, the bins' extents
+    # included, bit-exact, on heavy clutter where the half preset reports a phantom and the
+    # robust one the lead vehicle.
+    robust = StereoConfig.preset("robust")
+    scene = render_scene(robust, SceneSpec(lead_distance_m=30.0, seed=3, clutter="heavy"))
+    images = (scene.left, scene.center, scene.right)
+    reference = api.run(robust, *images, backend="numpy")
+    result = api.run(robust, *images, backend="verilator", gaps=0.1, stalls=0.2, seed=5)
+    assert_same_maps(result, reference)
+    assert {"histogram_top", "histogram_bottom"} <= result.maps.keys()
+    assert result.found and abs(result.nearest_disparity - 6.4) <= 1
+    half = api.run(FULL, *images, backend="numpy")
+    assert half.found and half.nearest_disparity > 10          # a phantom, nearer
 
 
 def test_full_frame_with_gaps_and_back_pressure(full_build):
