@@ -1,5 +1,6 @@
-"""How well the core measures distance: synthetic scenes with ground truth, Tsukuba, ablations of
-the paper's choices, and OpenCV's block matchers in the same run (``trinocular evaluate``).
+"""How well the core measures distance: synthetic scenes with ground truth (clean and cluttered
+roads), Tsukuba, ablations of the paper's choices, and OpenCV's block matchers in the same run
+(``trinocular evaluate``).
 
 Every figure is computed here from renders and runs in this process; :func:`evaluate` writes
 ``evaluation.md`` and its plots into a folder. The sweeps use the numpy model, which is bit-exact
@@ -23,7 +24,7 @@ from ..hdl.config import PRESETS, StereoConfig
 from ..hdl.tables import sobel_table
 from . import model
 from .pictures import _pyplot, disparity_picture, histogram_picture
-from .scene import SceneSpec, render_scene
+from .scene import LABELS, SceneSpec, render_scene
 from .tsukuba import is_set as tsukuba_set
 from .tsukuba import load as load_tsukuba
 from .tsukuba import triplet as tsukuba_triplet
@@ -46,6 +47,15 @@ SWEEP_DISTANCES = tuple(float(d) for d in range(5, 81))
 SWEEP_ILLUMINATIONS = (1.0, 0.5)
 SWEEP_SEEDS = 8
 QUICK_SWEEP_DISTANCES = (20.0, 34.0, 54.0)
+#: The cluttered roads (``SceneSpec.clutter``): lead vehicles every 2 m from 8 to 50 m (cars,
+#: vans and trucks by seed), day and dusk, and vehicle-free roads, on measuring seeds only
+#: (from :data:`CLUTTER_SEED`; ``scripts/sweep_geometry.py`` tunes on 0…5).
+CLUTTER_LEVELS = ("light", "heavy")
+CLUTTER_DISTANCES = tuple(float(d) for d in range(8, 51, 2))
+CLUTTER_SEEDS = 4
+CLUTTER_FREE_SEEDS = 25
+CLUTTER_SEED = 200
+QUICK_CLUTTER_DISTANCES = (12.0, 40.0)
 #: Sweeps of more scenes than this are spread over the machine's cores.
 _POOL_FROM = 40
 
@@ -144,6 +154,132 @@ def scene_case(config, spec, peers=True, table=None):
     return case, scene, result
 
 
+@dataclass(frozen=True)
+class ClutterCase:
+    """One cluttered scene's outcome: ``found`` maps a rule (or peer) to ``(found, pixels)``."""
+
+    clutter: str
+    distance: float | None
+    illumination: float
+    seed: int
+    true_disparity: float | None
+    visible: float | None        # the share of the lead vehicle the centre camera sees
+    found: dict
+    in_lane: tuple = ()          # (far, near) disparities of other vehicles reaching into the
+    #                              ego lane, rear to front: their sides span those depths
+
+    def within(self, name):
+        """Found by ``name`` within ±1 px of the lead vehicle, or of a vehicle nearer than it
+        that reaches into the ego lane (one changing lanes in front of it: the nearest object
+        in the lane is the right answer)."""
+        hit, px = self.found[name]
+        if not hit or self.true_disparity is None:
+            return False
+        spans = [(self.true_disparity, self.true_disparity),
+                 *(s for s in self.in_lane if s[1] > self.true_disparity)]
+        return any(far - 1 <= px <= near + 1 for far, near in spans)
+
+    def phantom(self, name):
+        """On a road without a lead vehicle, ``name`` reported an object that is none of the
+        vehicles reaching into the ego lane (a vehicle changing lanes is a real one, at any
+        depth along its side)."""
+        hit, px = self.found[name]
+        return hit and not any(far - 1 <= px <= near + 1 for far, near in self.in_lane)
+
+
+def clutter_rules():
+    """The rules the cluttered roads compare, by name: the three presets, and the post filter
+    the peers' disparities (whole pixels) go through, the paper's with the geometry check."""
+    rules = {name: StereoConfig.preset(name) for name in ("paper", "half", "robust")}
+    robust = PRESETS["robust"]
+    peers = rules["paper"].replace(min_object_height_m=robust["min_object_height_m"],
+                                   road_tolerance_m=robust["road_tolerance_m"])
+    return rules, peers
+
+
+def clutter_case(spec):
+    """Render a cluttered ``spec`` once and measure it with every rule and peer. The robust
+    preset's matching is the half preset's, so its peak comes from the same disparity map."""
+    rules, peer_rule = clutter_rules()
+    scene = render_scene(rules["half"], spec)
+    images = (scene.left, scene.center, scene.right)
+    found = {}
+    half = None
+    for name in ("paper", "half"):
+        result = model.run_model(rules[name], *images)
+        found[name] = (result.peak.found, rules[name].disparity_px(result.peak.disparity))
+        half = result if name == "half" else half
+    peak = _nearest(half.maps["disparity"], rules["robust"])
+    found["robust"] = (peak.found, rules["robust"].disparity_px(peak.disparity))
+    edges = half.maps["segments_center_pos"] | half.maps["segments_center_neg"]
+    for kind in ("StereoBM", "StereoSGBM"):
+        d = peer_disparity(kind, scene.center, scene.right, peer_rule)
+        p = _nearest(np.where(edges, d, -1), peer_rule)
+        found[kind] = (p.found, float(p.disparity))
+    gate = rules["half"].lane_half_width_m
+    in_lane = tuple((o["far_disparity"], o["disparity"]) for o in scene.truth["objects"]
+                    if o["label"] == LABELS["other_vehicle"] and abs(o["x"]) - o["width"] / 2
+                    <= gate)
+    return ClutterCase(spec.clutter, spec.lead_distance_m, spec.illumination, spec.seed,
+                       scene.truth["lead_disparity"], scene.truth["lead_visible"], found,
+                       in_lane)
+
+
+def _clutter_cases(quick):
+    kinds = ("car", "van", "truck")
+    distances = QUICK_CLUTTER_DISTANCES if quick else CLUTTER_DISTANCES
+    seeds, free = (1, 2) if quick else (CLUTTER_SEEDS, CLUTTER_FREE_SEEDS)
+    specs = [SceneSpec(lead_distance_m=d, illumination=i, clutter=c, seed=CLUTTER_SEED + s,
+                       lead_kind=kinds[s % len(kinds)])
+             for c in CLUTTER_LEVELS for d in distances for i in SWEEP_ILLUMINATIONS
+             for s in range(seeds)]
+    specs += [SceneSpec(lead_distance_m=None, illumination=i, clutter=c, seed=CLUTTER_SEED + s)
+              for c in CLUTTER_LEVELS for i in SWEEP_ILLUMINATIONS for s in range(free)]
+    if len(specs) < _POOL_FROM or (os.cpu_count() or 1) == 1:
+        return _collect(map(clutter_case, specs), "cluttered roads", len(specs))
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(os.cpu_count(), mp_context=context) as pool:
+        return _collect(pool.map(clutter_case, specs, chunksize=2), "cluttered roads",
+                        len(specs))
+
+
+CLUTTER_COLUMNS = {"paper": "paper preset", "half": "half preset", "robust": "robust preset",
+                   "StereoBM": "StereoBM", "StereoSGBM": "StereoSGBM"}
+
+
+def _clutter_section(cases):
+    """The cluttered roads' table, sentences and figures."""
+    rows, figures = [], {}
+    for clutter in CLUTTER_LEVELS:
+        for light in SWEEP_ILLUMINATIONS:
+            sel = [c for c in cases if c.clutter == clutter and c.illumination == light]
+            lead = [c for c in sel if c.distance is not None]
+            free = [c for c in sel if c.distance is None]
+            cells = []
+            for name in CLUTTER_COLUMNS:
+                ok = sum(c.within(name) for c in lead)
+                phantoms = sum(c.phantom(name) for c in free)
+                cells.append(f"{ok}/{len(lead)} · {phantoms}/{len(free)}")
+                figures[clutter, light, name] = (ok, len(lead), phantoms, len(free))
+            rows.append([clutter, f"{light:g}", *cells])
+    table = _table(["clutter", "light", *(f"{v}: leads · phantoms" for v in
+                                          CLUTTER_COLUMNS.values())], rows)
+    totals = {}
+    for name in CLUTTER_COLUMNS:
+        cells = [v for (_, _, n), v in figures.items() if n == name]
+        totals[name] = tuple(sum(v[k] for v in cells) for k in range(4))
+    missed = [c for c in cases if c.distance is not None and not c.within("robust")]
+    listed = ", ".join(f"{c.clutter} {c.distance:g} m light {c.illumination:g} seed {c.seed} "
+                       f"({_clutter_outcome(c)})" for c in missed[:12])
+    return table, totals, listed
+
+
+def _clutter_outcome(case):
+    hit, px = case.found["robust"]
+    seen = f"found at {px:g} px" if hit else "nothing found"
+    return f"{seen}, true {case.true_disparity:.2f}, {case.visible:.0%} visible"
+
+
 def _table(header, rows):
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
@@ -195,6 +331,15 @@ def _peer_within(case, kind, config):
     distance, ``Z² / (f · B)``)."""
     quantum = case.distance * case.distance / config.distance_scale_m
     return case.peer[kind] is not None and abs(case.peer[kind] - case.distance) <= quantum
+
+
+def _clutter_summary(totals):
+    """The summary's line on the cluttered roads: each rule's leads and phantoms."""
+    parts = [f"{CLUTTER_COLUMNS[name]} **{ok} of {n}** ({100 * ok / max(n, 1):.1f} %), "
+             f"phantoms {phantoms} of {free}"
+             for name, (ok, n, phantoms, free) in totals.items()]
+    return ("- Cluttered roads (light and heavy clutter, day and dusk, measuring seeds), lead "
+            "vehicle within ±1 px and phantoms on vehicle-free roads: " + "; ".join(parts) + ".")
 
 
 def _synthetic_section(config, cases, distances, illuminations):
@@ -349,10 +494,13 @@ def _rule_defaults(config):
 
 
 def _span(distances):
-    """``5…80`` for a run of whole metres, else the list."""
-    whole = list(range(int(distances[0]), int(distances[-1]) + 1))
-    if len(distances) > 3 and [float(d) for d in whole] == list(distances):
-        return f"every metre from {whole[0]} to {whole[-1]}"
+    """"every metre from 5 to 80" (or every k metres) for an even run, else the list."""
+    if len(distances) > 3:
+        step = distances[1] - distances[0]
+        run = [distances[0] + k * step for k in range(len(distances))]
+        if step > 0 and step == int(step) and run == [float(d) for d in distances]:
+            every = "every metre" if step == 1 else f"every {step:g} m"
+            return f"{every} from {distances[0]:g} to {distances[-1]:g}"
     return ", ".join(f"{d:g}" for d in distances)
 
 
@@ -621,6 +769,9 @@ def evaluate(out_dir, *, quick=False, seeds=None, data_dir=None, verilator=True)
              "half-pixel rule": _empty_sweep(half_config(config), SWEEP_ILLUMINATIONS,
                                              dense_seeds)}
     detection = _detection_section(config, detection_columns(config, dense, half), out, empty)
+    clutter_cases = _clutter_cases(quick)
+    clutter, clutter_totals, clutter_missed = _clutter_section(clutter_cases)
+    clutter_distances = sorted({c.distance for c in clutter_cases if c.distance is not None})
     _plots(config, cases, distances, out)
     tsukuba = None
     if images is not None:
@@ -639,6 +790,7 @@ def evaluate(out_dir, *, quick=False, seeds=None, data_dir=None, verilator=True)
         "## Summary",
         "",
         *_summary(config, cases, tfig if tsukuba else None, dense, half, empty),
+        _clutter_summary(clutter_totals),
         "",
         "## Detection at every metre",
         "",
@@ -653,6 +805,26 @@ def evaluate(out_dir, *, quick=False, seeds=None, data_dir=None, verilator=True)
         detection,
         "",
         "![detection rate against distance](detection.png)",
+        "",
+        "## Cluttered roads",
+        "",
+        f"`trinocular scene --clutter light|heavy` (regularly spaced fence and lamp posts on "
+        f"both sides, buildings and trees, next-lane vehicles, shadows; heavy: more and nearer, "
+        f"a gantry, a vehicle changing lanes, one behind the lead), on measuring seeds from "
+        f"{CLUTTER_SEED} only (the robust preset's geometry check was chosen on seeds "
+        f"{TUNING_SEEDS.start}…{TUNING_SEEDS.stop - 1}: `scripts/sweep_geometry.py`). Lead "
+        f"vehicle (car, van or truck by seed) at {_span(clutter_distances)} m, "
+        "*leads*: found within ±1 px of the lead vehicle (or of a vehicle changing lanes in "
+        "front of it, the nearest object in the lane); *phantoms*: roads without a lead vehicle on "
+        "which something was reported that is not a vehicle reaching into the lane (one "
+        "changing lanes, within ±1 px of the depths its side spans, is a real object). The "
+        "peers' "
+        "disparities go through the paper's post filter with the robust preset's geometry "
+        "check, on the same centre edge pixels.",
+        "",
+        clutter,
+        "",
+        f"The robust preset's misses: {clutter_missed or 'none'}.",
         "",
         "## Synthetic road scenes",
         "",
@@ -669,7 +841,7 @@ def evaluate(out_dir, *, quick=False, seeds=None, data_dir=None, verilator=True)
         "![measured against true distance](distance.png)",
     ]
     figures = {"cases": cases, "false_detections": false, "dense": dense, "half": half,
-               "empty": empty}
+               "empty": empty, "clutter": clutter_totals}
 
     if tsukuba is not None:
         figures["tsukuba"] = tfig

@@ -275,7 +275,8 @@ class Scene:
         is), ``lead_visible`` (the share of the lead vehicle's pixels the centre camera sees,
         below 1 when something nearer hides part of it; ``None`` without it),
         ``objects`` (every object: ``kind``, ``label``, the ``x`` of its centre, its nearest
-        ``z``, ``width``, ``height``, metres, and ``disparity`` at ``z``), ``spec`` and
+        ``z``, ``width``, ``height`` and ``length``, metres, ``disparity`` at ``z`` and
+        ``far_disparity`` at ``z + length``), ``spec`` and
         ``config`` (the two as dictionaries).
     """
 
@@ -617,11 +618,14 @@ def _rail_shade(key, focal_px):
     return shade
 
 
-def _object(kind, label, x, z, width, height, config):
-    """A ``truth["objects"]`` entry."""
+def _object(kind, label, x, z, width, height, config, length=0.0):
+    """A ``truth["objects"]`` entry; ``far_disparity`` is that of its far end, ``length``
+    beyond ``z`` (a vehicle's side)."""
     return {"kind": kind, "label": label, "x": round(float(x), 3), "z": round(float(z), 3),
             "width": round(float(width), 3), "height": round(float(height), 3),
-            "disparity": round(config.distance_scale_m / float(z), 4)}
+            "length": round(float(length), 3),
+            "disparity": round(config.distance_scale_m / float(z), 4),
+            "far_disparity": round(config.distance_scale_m / (float(z) + length), 4)}
 
 
 def _building_shade(key, base, window_w, window_h, along):
@@ -738,7 +742,8 @@ def _clutter(config, spec, seed_key, lead):
         parts, shadow = _vehicle(x, z, shade, LABELS["other_vehicle"], kind)
         objects += parts
         shadows.append(shadow)
-        truth.append(_object(kind, LABELS["other_vehicle"], x, z, 2 * half, top, config))
+        truth.append(_object(kind, LABELS["other_vehicle"], x, z, 2 * half, top, config,
+                             length))
 
     # A second vehicle in the ego lane behind the lead one, half the time in heavy clutter.
     if heavy and lead is not None and rng.random() < 0.5:
@@ -753,7 +758,7 @@ def _clutter(config, spec, seed_key, lead):
             objects += parts
             shadows.append(shadow)
             truth.append(_object(f"{kind} behind the lead", LABELS["other_vehicle"], x, z,
-                                 2 * half, top, config))
+                                 2 * half, top, config, length))
 
     # Shadows of trees and bridges across the road.
     for _ in range(int(rng.integers(3, 6)) if heavy else int(rng.integers(1, 3))):
@@ -784,13 +789,13 @@ def _build(config, spec):
         half, top, length = VEHICLE_KINDS[spec.lead_kind]
         lead = (spec.lead_offset_m, spec.lead_distance_m, half, length)
         truth.append(_object(f"lead {spec.lead_kind}", LABELS["lead"], spec.lead_offset_m,
-                             spec.lead_distance_m, 2 * half, top, config))
+                             spec.lead_distance_m, 2 * half, top, config, length))
     if spec.second_vehicle_m is not None:
         parts, shadow = _vehicle(_LANE_WIDTH, spec.second_vehicle_m, shades[1], LABELS["second"])
         objects += parts
         shadows.append(shadow)
         truth.append(_object("second car", LABELS["second"], _LANE_WIDTH, spec.second_vehicle_m,
-                             2 * _CAR_HALF_WIDTH, _CAR_TOP, config))
+                             2 * _CAR_HALF_WIDTH, _CAR_TOP, config, _CAR_LENGTH))
     if spec.poles:
         objects.append(_PostRow((_POLE_X - _POLE_HALF, _POLE_X + _POLE_HALF), (0.0, _POLE_TOP),
                                 _POLE_FIRST + pole_phase, _POLE_LAST, _POLE_PERIOD, _pole_shade,

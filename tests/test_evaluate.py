@@ -73,7 +73,7 @@ def test_quick_run_writes_the_report(tmp_path):
     text = (tmp_path / "evaluation.md").read_text()
     for heading in ("## Summary", "## Detection at every metre", "## Synthetic road scenes",
                     "## Real images: Tsukuba", "## Ablations", "## Time per frame", "## Pictures",
-                    "## Gateware"):
+                    "## Gateware", "## Cluttered roads"):
         assert heading in text, heading
     # The quick sweep holds two blind-spot distances (d = 5.65 and 3.56, near n + ½): the paper's
     # rule misses them in the report's seeds, and the report says so.
@@ -84,6 +84,10 @@ def test_quick_run_writes_the_report(tmp_path):
     assert "false detections: paper's rule **0 of 4**, half-pixel rule **0 of 4**" in text
     assert "| 20 m | 1 | 9.6 |" in text
     assert "1 of 1 sample scenes" in text
+    # Cluttered roads: the quick subset (light and heavy, 12 and 40 m, 2 vehicle-free roads a
+    # clutter and light) shows the phantoms of the half preset and the robust preset's answer.
+    assert "| light | 1 | 0/2 · 2/2 | 0/2 · 2/2 | 2/2 · 0/2 |" in text
+    assert "robust preset **8 of 8** (100.0 %), phantoms 0 of 8" in text
     for picture in ("distance.png", "detection.png", "scene_20m_light1_disparity.png",
                     "scene_20m_light1_histogram.png"):
         assert (tmp_path / picture).stat().st_size > 1000, picture
