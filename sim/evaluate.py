@@ -203,14 +203,11 @@ def clutter_case(spec):
     rules, peer_rule = clutter_rules()
     scene = render_scene(rules["half"], spec)
     images = (scene.left, scene.center, scene.right)
-    found = {}
-    half = None
-    for name in ("paper", "half"):
-        result = model.run_model(rules[name], *images)
-        found[name] = (result.peak.found, rules[name].disparity_px(result.peak.disparity))
-        half = result if name == "half" else half
-    peak = _nearest(half.maps["disparity"], rules["robust"])
-    found["robust"] = (peak.found, rules["robust"].disparity_px(peak.disparity))
+    paper = model.run_model(rules["paper"], *images).peak
+    half = model.run_model(rules["half"], *images)
+    robust = _nearest(half.maps["disparity"], rules["robust"])
+    found = {name: (peak.found, rules[name].disparity_px(peak.disparity))
+             for name, peak in (("paper", paper), ("half", half.peak), ("robust", robust))}
     edges = half.maps["segments_center_pos"] | half.maps["segments_center_neg"]
     for kind in ("StereoBM", "StereoSGBM"):
         d = peer_disparity(kind, scene.center, scene.right, peer_rule)
@@ -235,12 +232,7 @@ def _clutter_cases(quick):
              for s in range(seeds)]
     specs += [SceneSpec(lead_distance_m=None, illumination=i, clutter=c, seed=CLUTTER_SEED + s)
               for c in CLUTTER_LEVELS for i in SWEEP_ILLUMINATIONS for s in range(free)]
-    if len(specs) < _POOL_FROM or (os.cpu_count() or 1) == 1:
-        return _collect(map(clutter_case, specs), "cluttered roads", len(specs))
-    context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(os.cpu_count(), mp_context=context) as pool:
-        return _collect(pool.map(clutter_case, specs, chunksize=2), "cluttered roads",
-                        len(specs))
+    return _parallel(clutter_case, specs, "cluttered roads", chunksize=2)
 
 
 CLUTTER_COLUMNS = {"paper": "paper preset", "half": "half preset", "robust": "robust preset",
@@ -271,6 +263,8 @@ def _clutter_section(cases):
     missed = [c for c in cases if c.distance is not None and not c.within("robust")]
     listed = ", ".join(f"{c.clutter} {c.distance:g} m light {c.illumination:g} seed {c.seed} "
                        f"({_clutter_outcome(c)})" for c in missed[:12])
+    if len(missed) > 12:
+        listed += f" (the first 12 of {len(missed)})"
     return table, totals, listed
 
 
@@ -302,12 +296,16 @@ def _case_of(job):
 
 def _cases(config, specs, *, peers=True, table=None, label="scenes"):
     """The :class:`Case` of every spec, in order, on all cores when there are many."""
-    jobs = [(config, spec, peers, table) for spec in specs]
+    return _parallel(_case_of, [(config, spec, peers, table) for spec in specs], label)
+
+
+def _parallel(function, jobs, label, chunksize=4):
+    """``function`` of every job, in order, with progress; on all cores when there are many."""
     if len(jobs) < _POOL_FROM or (os.cpu_count() or 1) == 1:
-        return _collect(map(_case_of, jobs), label, len(jobs))
+        return _collect(map(function, jobs), label, len(jobs))
     context = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(os.cpu_count(), mp_context=context) as pool:
-        return _collect(pool.map(_case_of, jobs, chunksize=4), label, len(jobs))
+        return _collect(pool.map(function, jobs, chunksize=chunksize), label, len(jobs))
 
 
 def _collect(results, label, total):

@@ -235,13 +235,11 @@ def histogram_extents(disparity, config):
     ``bottom`` that of its last: the gateware writes them without comparing.
     """
     steps, rows = _counted(disparity, config)
-    top = np.zeros(config.disparities, np.int64)
+    top = np.full(config.disparities, config.height, np.int64)
     bottom = np.zeros(config.disparities, np.int64)
-    first = np.full(config.disparities, config.height, np.int64)
-    np.minimum.at(first, steps, rows)
+    np.minimum.at(top, steps, rows)
     np.maximum.at(bottom, steps, rows)
-    seen = first < config.height
-    top[seen] = first[seen]
+    top[top == config.height] = 0                    # an empty bin
     return top, bottom
 
 
