@@ -653,6 +653,13 @@ def _block(x0, x1, z0, z1, top, front_shade, side_shade, label):
             _Rect(0, side_x, {1: (0.0, top), 2: (z0, z1)}, side_shade, label, outward)]
 
 
+def _clear_of(placed, x, z, half, length):
+    """Whether a vehicle at ``(x, z)`` of that half width and length overlaps none of
+    ``placed``, ``(x, z, half width, length)`` each: apart sideways, or one wholly behind."""
+    return all(abs(x - px) >= half + ph or z - pz >= pl or pz - z >= length
+               for px, pz, ph, pl in placed)
+
+
 def _clutter(config, spec, seed_key, lead):
     """Objects, shadows and truth entries of ``spec.clutter`` (module docstring, *Clutter*).
 
@@ -734,9 +741,7 @@ def _clutter(config, spec, seed_key, lead):
         x = lane + float(rng.uniform(-0.5, 0.5))
         z = float(rng.uniform(6.0, 90.0))
         shade = float(rng.choice(_BODY_SHADES))
-        clear = all(abs(x - px) >= half + ph or z - pz >= pl or pz - z >= length
-                    for px, pz, ph, pl in placed)
-        if not clear:
+        if not _clear_of(placed, x, z, half, length):
             continue
         placed.append((x, z, half, length))
         parts, shadow = _vehicle(x, z, shade, LABELS["other_vehicle"], kind)
@@ -751,8 +756,7 @@ def _clutter(config, spec, seed_key, lead):
         half, top, length = VEHICLE_KINDS[kind]
         x = lead[0] + float(rng.uniform(-0.8, 0.8))
         z = lead[1] + lead[3] + float(rng.uniform(8.0, 30.0))
-        if z <= _MAX_DISTANCE and all(abs(x - px) >= half + ph or z - pz >= pl or
-                                      pz - z >= length for px, pz, ph, pl in placed):
+        if z <= _MAX_DISTANCE and _clear_of(placed, x, z, half, length):
             parts, shadow = _vehicle(x, z, float(rng.choice(_BODY_SHADES)),
                                      LABELS["other_vehicle"], kind)
             objects += parts
