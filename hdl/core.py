@@ -32,11 +32,11 @@ def latest_layout(config):
 
 def map_cycles_per_frame(config):
     """:attr:`StereoCore.map_cycles_per_frame` of ``config``."""
-    latency = 3 * config.width + 6     # FeatureExtractor.latency
-    pipeline = 5                       # FeatureExtractor.pipeline_cycles
+    extractor = FeatureExtractor(config)         # its latency and pipeline, from its units
     group = config.lanes * config.width
     arrivals = [g * group for g in range(config.height // config.lanes)]
-    return group + latency + pipeline + 4 + group_schedule(config, arrivals)
+    return (group + extractor.latency + extractor.pipeline_cycles + 4 +
+            group_schedule(config, arrivals))
 
 
 class StereoCore(wiring.Component):

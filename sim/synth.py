@@ -23,7 +23,7 @@ from amaranth.back import rtlil
 
 from ..hdl.core import map_cycles_per_frame
 from ..hdl.matcher import matching_cycles_per_group
-from ..hdl.post_filter import max_cycles_to_done
+from ..hdl.post_filter import PostFilter
 from .export import UNITS, make_unit, ports_of, to_verilog
 from .result import InputError
 from .tools import StepFailed, find_tool, prepare_tool, reporter, run_step
@@ -53,8 +53,9 @@ def cycles_per_frame(config):
     """Clock cycles the core spends on one frame: from its first pixel to the end of the
     histogram read-out, for cameras without gaps (:attr:`StereoCore.map_cycles_per_frame`,
     the post filter's worst case to ``done``, and ``Dmax + 1`` cycles of read-out)."""
-    readout = config.disparities                 # PostFilter.readout_cycles
-    return map_cycles_per_frame(config) + max_cycles_to_done(config) + readout
+    post_filter = PostFilter(config)
+    return (map_cycles_per_frame(config) + post_filter.max_cycles_to_done +
+            post_filter.readout_cycles)
 
 
 def frame_period_cycles(config):
@@ -70,7 +71,8 @@ def frame_period_cycles(config):
         return cycles_per_frame(config)
     groups = config.height // config.lanes
     pace = groups * max(matching_cycles_per_group(config), config.lanes * config.width)
-    busy = max_cycles_to_done(config) + config.disparities
+    post_filter = PostFilter(config)
+    busy = post_filter.max_cycles_to_done + post_filter.readout_cycles
     return max(pace, config.width * config.height + busy)
 
 
