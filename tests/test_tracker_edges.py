@@ -86,7 +86,10 @@ def test_track_fixed_with_an_extreme_sigma_is_no_traceback(tmp_path, capsys, fla
     videos = [_write_video(tmp_path / f"{c}.mkv", 2) for c in CAMERAS]
     status, _, err = call(capsys, "track", *videos, "--backend", "numpy", "--max-disparity",
                           "12", "--filter", "fixed", *flag, "--out", tmp_path / "out")
-    assert "Traceback" not in err and status in (0, 2), err
+    # Extreme filter constants still give a track of every frame: no overflow, no traceback.
+    assert "Traceback" not in err and status == 0, err
+    rows = (tmp_path / "out" / "track.csv").read_text().splitlines()
+    assert len(rows) == 3 and rows[1].split(",")[2] == "1"      # header, two frames, found
 
 
 # --- a vehicle found at disparity 0 (beyond range) is no measurement ---
