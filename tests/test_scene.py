@@ -313,9 +313,15 @@ def test_spec_validation(fields, error, message):
 
 
 def test_spec_accepts_edges_of_ranges():
-    SceneSpec(lead_distance_m=2.0, second_vehicle_m=500, illumination=4, noise_sigma=0,
-              lead_offset_m=-4.35, camera_height_m=5.0)
-    SceneSpec(lead_distance_m=None, seed=np.int64(3), illumination=np.float64(0.25))
+    edges = SceneSpec(lead_distance_m=2.0, second_vehicle_m=500, illumination=4, noise_sigma=0,
+                      lead_offset_m=-4.35, camera_height_m=5.0)
+    assert (edges.lead_distance_m, edges.second_vehicle_m, edges.lead_offset_m) == (
+        2.0, 500, -4.35)
+    numpy_numbers = SceneSpec(lead_distance_m=None, seed=np.int64(3),
+                              illumination=np.float64(0.25))
+    # numpy scalars are taken and written to truth.json as plain numbers.
+    assert numpy_numbers.to_dict()["seed"] == 3 and type(numpy_numbers.to_dict()["seed"]) is int
+    assert json.loads(json.dumps(numpy_numbers.to_dict()))["illumination"] == 0.25
 
 
 # --- clutter ---------------------------------------------------------------------------------
