@@ -27,7 +27,7 @@ __all__ = [
     "run_window_unit",
     "run_feature_extractors", "FEATURE_PORTS", "collect_ready", "run_core", "field_reader",
     "run_matcher", "run_post_filter", "camera_gaps", "ready_pattern", "feature_frame",
-    "run_tracker", "TRACKER_FIELDS",
+    "run_tracker", "TRACKER_FIELDS", "maps_of",
 ]
 
 #: Simulated clock period, seconds (a 100 MHz pixel clock; only VCD time stamps depend on it).
@@ -337,7 +337,7 @@ def field_reader(layout, name):
     return read
 
 
-def _maps_of(raw, config, layout):
+def maps_of(raw, config, layout):
     """Raw D / V / M payloads of one frame to the model's ``(disparity, multi)`` maps."""
     values = np.array(raw, dtype=np.int64)
     disparity = field_reader(layout, "disparity")(values)
@@ -576,7 +576,7 @@ def run_core(config, triplets, *, gaps=0.0, stalls=0.0, seed=0, wait_ready=True,
         number, raw = pixel_log[index_k]
         if len(raw) != pixels or k >= len(results):
             raise RuntimeError(f"frame {number} incomplete: {len(raw)} of {pixels} pixels")
-        disparity, multi = _maps_of(raw, config, layout)
+        disparity, multi = maps_of(raw, config, layout)
         bins = (np.array(histograms[k], dtype=np.int64).T
                 if len(histograms[k]) == config.disparities else None)
         index = (number - 1) % 256
@@ -671,7 +671,7 @@ def run_matcher(config, frames, *, gaps=0.0, stalls=0.0, seed=0, delays=None):
     for number, raw in log:
         if len(raw) != pixels:
             raise RuntimeError(f"frame {number} incomplete: {len(raw)} of {pixels} pixels")
-        taken.append((number, *_maps_of(raw, config, layout)))
+        taken.append((number, *maps_of(raw, config, layout)))
     span = events["out"][-1] - events["busy"][0] + 1 if events["busy"] else 0
     return taken, len(events["busy"]), span
 

@@ -23,7 +23,7 @@ import numpy as np
 from ..hdl.config import PRESETS, StereoConfig
 from ..hdl.tables import sobel_table
 from . import model
-from .pictures import _pyplot, disparity_picture, histogram_picture
+from .pictures import disparity_picture, histogram_picture, pyplot
 from .scene import LABELS, SceneSpec, render_scene
 from .tsukuba import is_set as tsukuba_set
 from .tsukuba import load as load_tsukuba
@@ -458,7 +458,7 @@ def _detection_section(config, columns, out, empty=None):
 
 
 def _detection_plot(config, rates, path):
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(10, 4))
     names = list(dict.fromkeys(name for name, _ in rates))
     lights = sorted({light for _, light in rates}, reverse=True)
@@ -675,7 +675,7 @@ def _timing_section(config, scene):
 
 
 def _plots(config, cases, distances, out):
-    plt = _pyplot()
+    plt = pyplot()
     fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4))
     for i, marker in zip(ILLUMINATIONS, "os^"):
         sel = [c for c in cases if c.distance is not None and c.illumination == i and c.found]

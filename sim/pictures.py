@@ -9,10 +9,11 @@ import cv2
 import numpy as np
 
 __all__ = ["write_pictures", "disparity_picture", "edges_picture", "histogram_picture",
-           "track_picture"]
+           "track_picture", "pyplot"]
 
 
-def _pyplot():
+def pyplot():
+    """matplotlib's pyplot on the file-only Agg backend (imported when a picture is drawn)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -59,7 +60,7 @@ def _steps_note(config):
 
 def disparity_picture(center_image, disparity, config, path, title=None):
     """The centre image in gray with every matched pixel coloured by its disparity."""
-    plt = _pyplot()
+    plt = pyplot()
     h, w = center_image.shape
     fig, ax = plt.subplots(figsize=(6.4, 6.4 * h / w + 0.6), dpi=100)
     ax.imshow(center_image, cmap="gray", vmin=0, vmax=255, interpolation="nearest")
@@ -84,7 +85,7 @@ def disparity_picture(center_image, disparity, config, path, title=None):
 
 def histogram_picture(histogram, windowed, config, peak_disparity, found, path, title=None):
     """Distance histogram H, windowed histogram Hw, the threshold and the chosen peak (§4.1)."""
-    plt = _pyplot()
+    plt = pyplot()
     step = 1 / config.steps_per_pixel               # bins are disparity steps, shown in px
     d = np.arange(len(histogram)) * step
     fig, ax = plt.subplots(figsize=(8, 3.6), dpi=100)
@@ -126,7 +127,7 @@ def write_pictures(out_dir, center_image, result):
 def track_picture(rows, path, title=None):
     """A tracked sequence over time: true, measured and filtered gap above, true and estimated
     closing speed below; frames without a vehicle shaded (`trinocular.sim.track.TrackRow`)."""
-    plt = _pyplot()
+    plt = pyplot()
 
     def series(get):
         return np.array([np.nan if (v := get(r)) is None else v for r in rows], dtype=float)

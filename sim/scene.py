@@ -61,8 +61,8 @@ import numpy as np
 from ..hdl.config import StereoConfig
 
 __all__ = [
-    "SceneSpec", "Scene", "LABELS", "CAMERA_SIDES", "CLUTTER", "VEHICLE_KINDS", "render_scene",
-    "write_scene", "project",
+    "SceneSpec", "Scene", "LABELS", "CAMERA_SIDES", "CLUTTER", "VEHICLE_KINDS", "LANE_WIDTH",
+    "render_scene", "write_scene", "project",
 ]
 
 #: Label values of :attr:`Scene.labels`.
@@ -75,7 +75,8 @@ CAMERA_SIDES = {"left": -1, "center": 0, "right": 1}
 
 # --- world layout, metres --------------------------------------------------------------------
 
-_LANE_WIDTH = 3.5
+#: Width of a lane, metres: the ego lane is centred on X = 0, the next ones on ±LANE_WIDTH.
+LANE_WIDTH = 3.5
 _ROAD_HALF = 5.25                   # asphalt up to here, then the solid edge line
 _VERGE = 5.40                       # outer side of the edge line; grass beyond
 _LINE_WIDTH = 0.15
@@ -235,14 +236,14 @@ class SceneSpec:
                              f"(got {self.camera_height_m!r})")
         if self.lead_distance_m is not None and self.second_vehicle_m is not None:
             half, _, length = VEHICLE_KINDS[self.lead_kind]
-            apart_x = abs(self.lead_offset_m - _LANE_WIDTH) >= half + _CAR_HALF_WIDTH
+            apart_x = abs(self.lead_offset_m - LANE_WIDTH) >= half + _CAR_HALF_WIDTH
             apart_z = (self.second_vehicle_m - self.lead_distance_m >= length or
                        self.lead_distance_m - self.second_vehicle_m >= _CAR_LENGTH)
             if not (apart_x or apart_z):
                 raise ValueError(
                     f"the lead vehicle (offset {self.lead_offset_m!r} m, at "
                     f"{self.lead_distance_m!r} m) would overlap the second vehicle "
-                    f"(offset {_LANE_WIDTH:g} m, at {self.second_vehicle_m!r} m)")
+                    f"(offset {LANE_WIDTH:g} m, at {self.second_vehicle_m!r} m)")
 
     def to_dict(self):
         """Plain JSON-able dictionary of every field."""
@@ -732,9 +733,9 @@ def _clutter(config, spec, seed_key, lead):
     # lead vehicle.
     placed = [] if lead is None else [lead]
     if spec.second_vehicle_m is not None:
-        placed.append((_LANE_WIDTH, spec.second_vehicle_m, _CAR_HALF_WIDTH, _CAR_LENGTH))
+        placed.append((LANE_WIDTH, spec.second_vehicle_m, _CAR_HALF_WIDTH, _CAR_LENGTH))
     side = (-1, 1)[int(rng.integers(2))]
-    lanes = ([-_LANE_WIDTH, _LANE_WIDTH, side * _DASH_X] if heavy else [side * _LANE_WIDTH])
+    lanes = ([-LANE_WIDTH, LANE_WIDTH, side * _DASH_X] if heavy else [side * LANE_WIDTH])
     for lane in lanes:
         kind = str(rng.choice(list(VEHICLE_KINDS)))
         half, top, length = VEHICLE_KINDS[kind]
@@ -795,10 +796,10 @@ def _build(config, spec):
         truth.append(_object(f"lead {spec.lead_kind}", LABELS["lead"], spec.lead_offset_m,
                              spec.lead_distance_m, 2 * half, top, config, length))
     if spec.second_vehicle_m is not None:
-        parts, shadow = _vehicle(_LANE_WIDTH, spec.second_vehicle_m, shades[1], LABELS["second"])
+        parts, shadow = _vehicle(LANE_WIDTH, spec.second_vehicle_m, shades[1], LABELS["second"])
         objects += parts
         shadows.append(shadow)
-        truth.append(_object("second car", LABELS["second"], _LANE_WIDTH, spec.second_vehicle_m,
+        truth.append(_object("second car", LABELS["second"], LANE_WIDTH, spec.second_vehicle_m,
                              2 * _CAR_HALF_WIDTH, _CAR_TOP, config, _CAR_LENGTH))
     if spec.poles:
         objects.append(_PostRow((_POLE_X - _POLE_HALF, _POLE_X + _POLE_HALF), (0.0, _POLE_TOP),

@@ -62,7 +62,7 @@ import numpy as np
 
 from ..hdl.config import MAX_SIZE, StereoConfig
 from .result import InputError
-from .scene import _LANE_WIDTH, SceneSpec, render_scene, write_scene
+from .scene import LANE_WIDTH, SceneSpec, render_scene, write_scene
 
 __all__ = ["KINDS", "Motion", "LeadState", "frame_name", "render_sequence", "write_sequence",
            "read_sequence", "read_videos", "SequenceFolder", "SequenceVideos", "VIDEO_SUFFIXES"]
@@ -74,7 +74,7 @@ DEFAULT_FPS = 10.0
 #: Largest number of frames in a sequence (four-digit folder names).
 MAX_FRAMES = 10000
 
-_IN_LANE = _LANE_WIDTH / 2          # the ego lane's markings at ±1.75 m
+_IN_LANE = LANE_WIDTH / 2          # the ego lane's markings at ±1.75 m
 _DEFAULT_CLOSING = {"approach": 5.0}
 _FRAME_DIR = re.compile(r"frame_(\d{4})")
 _CAMERAS = ("left", "center", "right")
@@ -190,9 +190,9 @@ class Motion:
             z -= self.deceleration_mps2 * t * t / 2
             speed += self.deceleration_mps2 * t
         elif self.kind == "cut-in":
-            x = self._lane_change(t, _LANE_WIDTH, 0.0)
+            x = self._lane_change(t, LANE_WIDTH, 0.0)
         elif self.kind == "leave":
-            x = self._lane_change(t, 0.0, _LANE_WIDTH)
+            x = self._lane_change(t, 0.0, LANE_WIDTH)
         return LeadState(distance_m=z, offset_m=x, closing_speed_mps=speed,
                          in_lane=abs(x) < _IN_LANE)
 

@@ -33,10 +33,10 @@ from ..hdl.matcher import match_layout
 from ..hdl.post_filter import histogram_layout, result_layout
 from .drive import (
     FEATURE_PORTS,
-    _maps_of,
     camera_gaps,
     feature_frame,
     field_reader,
+    maps_of,
     ready_pattern,
 )
 from .export import ports_of, to_verilog
@@ -259,7 +259,7 @@ def run(config, left, center, right, *, gaps=0.0, stalls=0.0, seed=0, max_cycles
     hist_raw = out[head + pixels:head + pixels + bins]
     taps = out[head + pixels + bins:].reshape(9, pixels)
 
-    disparity, multi = _maps_of(maps_raw.tolist(), config, match_layout(config))
+    disparity, multi = maps_of(maps_raw.tolist(), config, match_layout(config))
     result = {name: field_reader(result_layout(config), name)(raw_result) for name in
               ("nearest_disparity", "found", "peak_count", "distance_cm")}
     frame = {
