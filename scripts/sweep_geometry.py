@@ -4,10 +4,11 @@
 
 Renders scenes with ``--clutter`` none, light and heavy (``trinocular scene --clutter``), the lead
 vehicle at every ``--step`` metres from 8 to 50 m (a car, a van or a truck by seed) and without
-one, in day light and at dusk, over the *tuning* seeds (0 … N−1; the evaluation reports on seeds
-from 100 on); runs each through the numpy model once and applies the nearest-peak rule with every
-candidate ``min_object_height_m``, ``road_tolerance_m`` and ``histogram_threshold`` to the same
-histograms and bin extents. Prints, per candidate and clutter, how many lead vehicles were
+one, in day light and at dusk, over the *tuning* seeds (0 … N−1; the evaluation reports the
+cluttered roads on seeds from ``trinocular.sim.evaluate.CLUTTER_SEED``, 200, on); runs each
+through the numpy model once and applies the nearest-peak rule with every candidate
+``min_object_height_m``, ``road_tolerance_m`` and ``histogram_threshold`` to the same histograms
+and bin extents. Prints, per candidate and clutter, how many lead vehicles were
 found within ±1 px of disparity and how many vehicle-free scenes reported one (phantoms).
 
     python scripts/sweep_geometry.py [--seeds N] [--step M] [--heights none,0.3,0.5,0.8]
@@ -23,7 +24,7 @@ import sys
 from concurrent.futures import ProcessPoolExecutor
 
 from trinocular.hdl.config import PRESETS, StereoConfig
-from trinocular.sim.evaluate import TUNING_SEEDS
+from trinocular.sim.evaluate import SWEEP_ILLUMINATIONS, TUNING_SEEDS, lead_kind_of
 from trinocular.sim.model import (
     histogram,
     histogram_extents,
@@ -32,9 +33,7 @@ from trinocular.sim.model import (
     standing,
     window_histogram,
 )
-from trinocular.sim.scene import CLUTTER, VEHICLE_KINDS, SceneSpec, render_scene
-
-ILLUMINATIONS = (1.0, 0.5)
+from trinocular.sim.scene import CLUTTER, SceneSpec, render_scene
 
 
 def measure(job):
@@ -80,10 +79,9 @@ def main():
     while d <= 50.0:
         distances.append(d)
         d += args.step
-    kinds = list(VEHICLE_KINDS)
     specs = [SceneSpec(lead_distance_m=d, illumination=i, seed=seed, clutter=clutter,
-                       lead_kind=kinds[seed % len(kinds)])
-             for clutter in CLUTTER for d in distances for i in ILLUMINATIONS
+                       lead_kind=lead_kind_of(seed))
+             for clutter in CLUTTER for d in distances for i in SWEEP_ILLUMINATIONS
              for seed in range(args.seeds)]
     # tally[key][clutter] = [vehicles within ±1 px, vehicles, phantoms, vehicle-free scenes]
     tally = {key: {c: [0, 0, 0, 0] for c in CLUTTER} for key in candidates}
@@ -104,7 +102,7 @@ def main():
                     cell[1] += 1
     print(file=sys.stderr)
     print(f"{len(specs)} scenes, the {args.preset} preset, {args.seeds} tuning seeds, light "
-          f"{' and '.join(f'{i:g}' for i in ILLUMINATIONS)}; lead vehicles within ±1 px / "
+          f"{' and '.join(f'{i:g}' for i in SWEEP_ILLUMINATIONS)}; lead vehicles within ±1 px / "
           "scenes, phantoms / vehicle-free scenes, by clutter:")
     print(f"{'height':>7} {'tol':>5} {'T':>4} " +
           "".join(f"{c + ' lead':>14}{c + ' phantoms':>16}" for c in CLUTTER))

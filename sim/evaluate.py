@@ -24,7 +24,7 @@ from ..hdl.config import PRESETS, StereoConfig
 from ..hdl.tables import sobel_table
 from . import model
 from .pictures import disparity_picture, histogram_picture, pyplot
-from .scene import LABELS, SceneSpec, render_scene
+from .scene import LABELS, VEHICLE_KINDS, SceneSpec, render_scene
 from .tsukuba import is_set as tsukuba_set
 from .tsukuba import load as load_tsukuba
 from .tsukuba import triplet as tsukuba_triplet
@@ -222,12 +222,18 @@ def clutter_case(spec):
                        in_lane)
 
 
+def lead_kind_of(seed):
+    """The lead vehicle's kind in a cluttered scene of ``seed``: car, van and truck in turn, so
+    that every kind is measured (and tuned: ``scripts/sweep_geometry.py``) alike."""
+    kinds = list(VEHICLE_KINDS)
+    return kinds[seed % len(kinds)]
+
+
 def _clutter_cases(quick):
-    kinds = ("car", "van", "truck")
     distances = QUICK_CLUTTER_DISTANCES if quick else CLUTTER_DISTANCES
     seeds, free = (1, 2) if quick else (CLUTTER_SEEDS, CLUTTER_FREE_SEEDS)
     specs = [SceneSpec(lead_distance_m=d, illumination=i, clutter=c, seed=CLUTTER_SEED + s,
-                       lead_kind=kinds[s % len(kinds)])
+                       lead_kind=lead_kind_of(s))
              for c in CLUTTER_LEVELS for d in distances for i in SWEEP_ILLUMINATIONS
              for s in range(seeds)]
     specs += [SceneSpec(lead_distance_m=None, illumination=i, clutter=c, seed=CLUTTER_SEED + s)
