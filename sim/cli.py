@@ -97,8 +97,9 @@ def _add_config_flags(parser):
     group.add_argument("--preset", choices=list(PRESETS), default="half",
                        help="a named set of the fields below, which flags then override: half "
                             "(half-pixel disparities and the threshold chosen for them, the "
-                            "defaults) or paper (the paper's rules: whole pixels, threshold 12) "
-                            "(default %(default)s)")
+                            "defaults), paper (the paper's rules: whole pixels, threshold 12) "
+                            "or robust (half with the geometry check of the peak, against "
+                            "phantom objects from roadside clutter) (default %(default)s)")
     defaults = StereoConfig()
     for f in fields(StereoConfig):
         default = getattr(defaults, f.name)
