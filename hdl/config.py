@@ -7,6 +7,8 @@ two cannot drift apart.
 
 from dataclasses import asdict, dataclass, fields, replace
 
+from .tables import SUPPORT_MAX
+
 __all__ = ["StereoConfig", "MAX_SIZE", "PRESETS", "require_config"]
 
 #: Largest frame side the address counters are sized for.
@@ -95,18 +97,28 @@ class StereoConfig:
         the next lanes then make no peak. ``None`` disables the gate.
     min_object_height_m : float or None
         Geometry check of the peak (beyond the paper; docs/model.md §3.1): a candidate peak is an
-        object only if the counted pixels of its bin span at least this height (in rows:
-        ``min_object_height_m · d / B``, at most half the frame) and reach down to the road
-        (:attr:`road_tolerance_m`). Phantoms of chance coincidences among repeated roadside
-        structure lie in a few rows near the horizon and fail it. ``None`` (the default)
-        disables the check.
+        object only if, over its window ``d − w … d + w``, at least :attr:`standing_pixels`
+        counted pixels lie within :attr:`road_tolerance_m` of the road (*foot* pixels: the
+        object stands on the road) and as many at least this height above it (*head* pixels:
+        it is upright). Phantoms of chance coincidences among repeated roadside structure lie
+        in a few rows near the horizon, with at most a stray pixel on the road, and fail it.
+        ``None`` (the default) disables the check.
     road_tolerance_m : float
         With the geometry check, how far above the road (the row ``cy + camera_height_m · d /
-        B``, or the frame's last row when that lies below the frame) a peak's lowest counted
-        pixel may lie, metres at the peak's distance (default 0.5).
+        B``, or the frame's last row when that lies below the frame) a foot pixel may lie,
+        metres at the bin's distance (default 0.3).
+    near_tolerance_m : float
+        With the geometry check, for a bin whose road row lies below the frame (an object
+        nearer than the road the frame's last row sees, its base out of view): how far above
+        the road a foot pixel may also lie, metres (default 0.9; a near vehicle's lowest
+        matched edges are its rear's lights and plate). Such a bin's foot and head rows
+        overlap: pixels 0.5–0.9 m up count as both.
+    standing_pixels : int
+        With the geometry check, how many foot pixels, and how many head pixels, a peak's
+        window must hold (default 3). From 1 to 7 (the per-bin counts saturate at 7).
     camera_height_m : float
         Height of the cameras above the road, metres (default 1.2; the geometry check's road
-        row).
+        and head rows).
     baseline_m : float
         Distance between the centre camera and each side camera, metres (§4.1: 30 cm).
     focal_px : float
@@ -138,7 +150,9 @@ class StereoConfig:
     roi: tuple[int, int, int, int] | None = None
     lane_half_width_m: float | None = 1.5
     min_object_height_m: float | None = None
-    road_tolerance_m: float = 0.5
+    road_tolerance_m: float = 0.3
+    near_tolerance_m: float = 0.9
+    standing_pixels: int = 3
     camera_height_m: float = 1.2
     baseline_m: float = 0.30
     focal_px: float = 640.0
@@ -160,12 +174,14 @@ class StereoConfig:
         _check_int("histogram_window", self.histogram_window, 0, 16)
         _check_int("histogram_threshold", self.histogram_threshold, 0, MAX_SIZE * MAX_SIZE)
         _check_int("min_disparity", self.min_disparity, 0, 255)
+        _check_int("standing_pixels", self.standing_pixels, 1, SUPPORT_MAX)
         _check_float("baseline_m", self.baseline_m)
         _check_float("focal_px", self.focal_px)
         for name in ("lane_half_width_m", "min_object_height_m"):
             if getattr(self, name) is not None:
                 _check_float(name, getattr(self, name))
         _check_float("road_tolerance_m", self.road_tolerance_m)
+        _check_float("near_tolerance_m", self.near_tolerance_m)
         _check_float("camera_height_m", self.camera_height_m)
 
         if 2 * self.max_disparity >= self.width:
@@ -288,13 +304,14 @@ class StereoConfig:
 #: threshold 20): the defaults, chosen by docs/results/evaluation.md (lead vehicle found within
 #: ±1 px in 99.7 % of the scenes against the paper rule's 89.5 %). ``paper``: the paper's rules,
 #: whole-pixel disparities, with the threshold chosen for them (12). ``robust``: the half
-#: preset with the geometry check of the peak (docs/model.md §3.1), its height and road
-#: tolerance chosen on cluttered scenes of the tuning seeds (``scripts/sweep_geometry.py``).
+#: preset with the geometry check of the peak (docs/model.md §3.1), its height, tolerances and
+#: standing pixels chosen on cluttered scenes of the tuning seeds
+#: (``scripts/sweep_geometry.py``).
 PRESETS = {
     "half": {"half_disparities": True, "histogram_threshold": 20, "min_object_height_m": None},
     "paper": {"half_disparities": False, "histogram_threshold": 12, "min_object_height_m": None},
     "robust": {"half_disparities": True, "histogram_threshold": 20, "min_object_height_m": 0.5,
-               "road_tolerance_m": 0.5},
+               "road_tolerance_m": 0.3, "near_tolerance_m": 0.9, "standing_pixels": 3},
 }
 
 

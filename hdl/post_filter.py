@@ -8,9 +8,10 @@ from .config import require_config
 from .matcher import match_layout
 from .tables import (
     DISTANCE_BITS,
+    SUPPORT_MAX,
     distance_table,
+    head_row_table,
     lateral_limit_table,
-    object_rows_table,
     road_row_table,
 )
 
@@ -29,20 +30,26 @@ def result_layout(config):
     })
 
 
-def histogram_layout(config):
-    """One bin of the histogram stream: ``count`` of bin ``d``, ``first`` on ``d = 0``; with the
-    geometry check also ``top`` and ``bottom``, the first and last row of its pixels (0 and 0
-    for an empty bin; :func:`trinocular.sim.model.histogram_extents`)."""
-    fields = {"count": range(config.width * config.height + 1), "first": 1}
+def bin_layout(config):
+    """One bin as the post filter keeps it: ``count``, and with the geometry check ``feet`` and
+    ``heads``, its foot and head pixels saturating at :data:`~trinocular.hdl.tables.SUPPORT_MAX`
+    (:func:`trinocular.sim.model.histogram_support`)."""
+    fields = {"count": range(config.width * config.height + 1)}
     if config.geometry_check:
-        fields.update(top=range(config.height), bottom=range(config.height))
+        fields.update(feet=range(SUPPORT_MAX + 1), heads=range(SUPPORT_MAX + 1))
     return data.StructLayout(fields)
+
+
+def histogram_layout(config):
+    """One bin of the histogram stream: the fields of :func:`bin_layout`, ``first`` on
+    ``d = 0``."""
+    return data.StructLayout({**dict(bin_layout(config).members), "first": 1})
 
 
 def histogram_fields(config):
     """The fields of a :func:`histogram_layout` bin besides ``first``: ``count``, and with the
-    geometry check ``top`` and ``bottom``."""
-    return [name for name in histogram_layout(config).members if name != "first"]
+    geometry check ``feet`` and ``heads``."""
+    return list(bin_layout(config).members)
 
 
 def max_cycles_to_done(config):
@@ -74,10 +81,11 @@ class PostFilter(wiring.Component):
     3. the distance-table lookup; ``result`` is updated and ``done`` is high for one cycle;
     4. *read out*, ``H[0 … Dmax]`` leave on ``histogram`` and are cleared, one per cycle.
 
-    With the geometry check (``min_object_height_m``, docs/model.md §3.1) two more memories
-    hold each bin's first and last row while counting (written, never compared: rows arrive
-    in order), the scan reads them with two tables by bin and passes over a candidate that
-    does not stand on the road, and the read-out sends them with the counts.
+    With the geometry check (``min_object_height_m``, docs/model.md §3.1) each bin also counts
+    its foot and head pixels (a pixel's row compared with two tables by its bin, the counts
+    kept beside ``H[d]`` in the same word, saturating), the scan sums them over the window
+    as it sums ``Hw`` and passes over a candidate that does not stand on the road, and the
+    read-out sends them with the counts.
 
     After reset the bins are cleared first, in case a reset came while a frame was being
     counted: ``clearing`` is high for ``Dmax + 1`` cycles, and no pixel may arrive meanwhile
@@ -92,7 +100,9 @@ class PostFilter(wiring.Component):
     ----------
     config : StereoConfig
         Size, ``max_disparity``, ``roi``, ``lane_half_width_m`` (the lateral gate), ``baseline_m``,
-        ``histogram_window``, ``histogram_threshold``, ``min_disparity``, ``focal_px``.
+        ``histogram_window``, ``histogram_threshold``, ``min_disparity``, ``focal_px``; the
+        geometry check's ``min_object_height_m``, ``road_tolerance_m``, ``near_tolerance_m``,
+        ``standing_pixels`` and ``camera_height_m``.
 
     Members
     -------
@@ -145,7 +155,9 @@ class PostFilter(wiring.Component):
         count_shape = range(width * height + 1)
         x0, y0, x1, y1 = c.roi_box
 
-        m.submodules.bins = bins = memory.Memory(shape=count_shape, depth=dmax + 1, init=[])
+        geometry = c.geometry_check
+        word = bin_layout(c)
+        m.submodules.bins = bins = memory.Memory(shape=word, depth=dmax + 1, init=[])
         add_port = bins.read_port(domain="comb")   # counting
         write = bins.write_port()
         m.submodules.limits = limits = memory.Memory(
@@ -155,25 +167,17 @@ class PostFilter(wiring.Component):
         m.submodules.distances = distances = memory.Memory(
             shape=DISTANCE_BITS, depth=dmax + 1, init=[int(v) for v in distance_table(c)])
         distance_port = distances.read_port(domain="comb")
-        geometry = c.geometry_check
         if geometry:
-            # Small memories in LUTs (read into flip-flops), not block RAMs: a block RAM's
-            # clock-to-output time leaves no room for the comparisons in the cycle after.
-            # (The two tables, ROMs, become logic.)
-            row_shape = range(height)
-            small = {"ram_style": "distributed"}
+            # The two row tables by bin are ROMs made logic (read in the counting stage (a)).
             table = {"rom_style": "logic"}
-            m.submodules.tops = tops = memory.Memory(shape=row_shape, depth=dmax + 1, init=[],
-                                                     attrs=small)
-            m.submodules.bottoms = bottoms = memory.Memory(shape=row_shape, depth=dmax + 1,
-                                                           init=[], attrs=small)
-            m.submodules.rows_needed = rows_needed = memory.Memory(
-                shape=row_shape, depth=dmax + 1, init=[int(v) for v in object_rows_table(c)],
-                attrs=table)
             m.submodules.road_rows = road_rows = memory.Memory(
-                shape=row_shape, depth=dmax + 1, init=[int(v) for v in road_row_table(c)],
+                shape=range(height), depth=dmax + 1, init=[int(v) for v in road_row_table(c)],
                 attrs=table)
-            top_write, bottom_write = tops.write_port(), bottoms.write_port()
+            m.submodules.head_rows = head_rows = memory.Memory(
+                shape=range(-1, height), depth=dmax + 1, init=[int(v) for v in head_row_table(c)],
+                attrs=table)
+            road_port = road_rows.read_port(domain="comb")
+            head_port = head_rows.read_port(domain="comb")
 
         # --- counting, while the map streams in ---------------------------------------------
         x = Signal(range(width))
@@ -201,9 +205,10 @@ class PostFilter(wiring.Component):
         m.d.comb += counted.eq(self.i.valid & self.i.payload.match & (offset <= limit_port.data) &
                                Cat(1, *inside).all())
         # Two stages, so that no memory read feeds an adder that feeds a memory write: (a) the
-        # pixel registered; (b) its bin's count read, and written back plus one at the end of
-        # the cycle. The count of (b) is forwarded when (a) holds the same bin (the memory
-        # has not been written yet when (a) reads it).
+        # pixel registered (and, with the geometry check, its row compared with its bin's two
+        # row tables); (b) its bin read, and written back plus one at the end of the cycle.
+        # The bin of (b) is forwarded when (a) holds the same bin (the memory has not been
+        # written yet when (a) reads it).
         a_d = Signal.like(d_in)
         a_counted = Signal()
         a_last = Signal()
@@ -211,12 +216,23 @@ class PostFilter(wiring.Component):
         b_d = Signal.like(d_in)
         b_counted = Signal()
         b_last = Signal()
-        b_y = Signal.like(y)
-        b_count = Signal(count_shape)
+        b_bin = Signal(word)                     # the bin before (b)'s pixel
+        b_next = Signal(word)                    # and after it
         m.d.sync += [a_d.eq(d_in), a_counted.eq(counted), a_last.eq(last), a_y.eq(py),
-                     b_d.eq(a_d), b_counted.eq(a_counted), b_last.eq(a_last), b_y.eq(a_y),
-                     b_count.eq(Mux(b_counted & (b_d == a_d), b_count + 1, add_port.data))]
-        m.d.comb += [add_port.addr.eq(a_d), self.busy.eq(a_last | b_last)]
+                     b_d.eq(a_d), b_counted.eq(a_counted), b_last.eq(a_last),
+                     b_bin.eq(Mux(b_counted & (b_d == a_d), b_next, add_port.data))]
+        m.d.comb += [add_port.addr.eq(a_d), self.busy.eq(a_last | b_last),
+                     b_next.count.eq(b_bin.count + 1)]
+        if geometry:
+            # A foot pixel lies within the road tolerance of the road, a head pixel at least
+            # the object height above it (docs/model.md §3.1); the counts saturate.
+            b_foot, b_head = Signal(), Signal()
+            m.d.comb += [road_port.addr.eq(a_d), head_port.addr.eq(a_d)]
+            m.d.sync += [b_foot.eq(a_y >= road_port.data), b_head.eq(a_y <= head_port.data)]
+            for name, flag in (("feet", b_foot), ("heads", b_head)):
+                held = b_bin[name]
+                m.d.comb += b_next[name].eq(
+                    Mux(flag & (held != SUPPORT_MAX), held + 1, held))
 
         # --- after the frame ----------------------------------------------------------------
         # The scan is a pipeline of three stages: (0) the addresses j, d = j + w and
@@ -261,25 +277,19 @@ class PostFilter(wiring.Component):
         # the bin read out after), scan_sub `far`, scan_key `d0` (the key while scanning, the
         # bin probed while locating).
         m.d.comb += [scan_add.addr.eq(j), scan_sub.addr.eq(far), scan_key.addr.eq(d0)]
-        # The geometry check's reads follow scan_key (d0): the bin's rows and its two limits
-        # in the scan, its rows in the read-out (where d0 counts up with j).
+        # With the geometry check the foot and head pixels of the window are summed as Hw is.
         upright = [Signal(), Signal()]           # stage 1's bin stands; the candidate's
-        if geometry:
-            geo_ports = [mem.read_port() for mem in (tops, bottoms, rows_needed, road_rows)]
-            m.d.comb += [port.addr.eq(d0) for port in geo_ports]
-            top_data, bottom_data, need_data, road_data = (port.data for port in geo_ports)
+        support_shape = range(SUPPORT_MAX * (2 * w + 1) + 1)
+        support_sums = {name: Signal(support_shape, name=f"{name}_sum")
+                        for name in (("feet", "heads") if geometry else ())}
 
         bin_out = Signal()                       # read-out: scan_add is reading a bin
         bin_out_first = Signal()
         m.d.sync += [self.done.eq(0), bin_out.eq(0), self.histogram.valid.eq(bin_out),
                      self.histogram.payload.first.eq(bin_out_first)]
         with m.If(bin_out):
-            m.d.sync += self.histogram.payload.count.eq(scan_add.data)
-            if geometry:
-                # An empty bin's rows are stale: sent as 0.
-                held = scan_add.data != 0
-                m.d.sync += [self.histogram.payload.top.eq(Mux(held, top_data, 0)),
-                             self.histogram.payload.bottom.eq(Mux(held, bottom_data, 0))]
+            m.d.sync += [self.histogram.payload[name].eq(scan_add.data[name])
+                         for name in histogram_fields(c)]
         with m.FSM():
             with m.State("CLEAR"):
                 # After a reset the bins may hold part of a frame (memories keep their
@@ -291,14 +301,8 @@ class PostFilter(wiring.Component):
                     m.next = "COUNT"
 
             with m.State("COUNT"):
-                m.d.comb += [write.addr.eq(b_d), write.data.eq(b_count + 1),
+                m.d.comb += [write.addr.eq(b_d), write.data.eq(b_next),
                              write.en.eq(b_counted)]
-                if geometry:
-                    # A bin's first pixel sets its top row, every pixel its bottom row.
-                    m.d.comb += [top_write.addr.eq(b_d), top_write.data.eq(b_y),
-                                 top_write.en.eq(b_counted & (b_count == 0)),
-                                 bottom_write.addr.eq(b_d), bottom_write.data.eq(b_y),
-                                 bottom_write.en.eq(b_counted)]
                 with m.If(b_last):
                     # Stages 1 and 2 start empty: keys of 0 at d above Dmax + w.
                     m.d.sync += [j.eq(dmax), d0.eq(dmax + w), far.eq(dmax + 2 * w + 1),
@@ -308,7 +312,8 @@ class PostFilter(wiring.Component):
                                  rising.eq(0),
                                  running_sum.eq(0), found.eq(0),
                                  *[k.eq(0) for k in keys],
-                                 *([u.eq(0) for u in upright] if geometry else [])]
+                                 *([u.eq(0) for u in upright] if geometry else []),
+                                 *[total.eq(0) for total in support_sums.values()]]
                     m.next = "SCAN"
 
             with m.State("SCAN"):
@@ -324,20 +329,28 @@ class PostFilter(wiring.Component):
                              rising.eq(keys[0].as_value() > keys[1].as_value()),
                              add_ok.eq((j >= 0) & (j <= dmax)), sub_ok.eq(far <= dmax),
                              key_ok.eq((d0 >= 0) & (d0 <= dmax))]
+                def window_sum(total, name):
+                    # The running sum over d − w … d + w: the bin entering added, the bin
+                    # leaving subtracted (reads outside 0 … Dmax count as 0).
+                    now = Signal.like(total, name=f"{total.name}_now")
+                    m.d.comb += now.eq(total + Mux(add_ok, scan_add.data[name], 0) -
+                                       Mux(sub_ok, scan_sub.data[name], 0))
+                    m.d.sync += total.eq(now)
+                    return now
+
                 hw = Signal(count_shape)
-                m.d.comb += hw.eq(running_sum + Mux(add_ok, scan_add.data, 0) -
-                                  Mux(sub_ok, scan_sub.data, 0))
+                m.d.comb += hw.eq(window_sum(running_sum, "count"))
                 here = Signal(key)           # key(d1): (0, 0) outside 0 … Dmax
                 with m.If(key_ok):
-                    m.d.comb += [here.hw.eq(hw), here.h.eq(scan_key.data)]
-                m.d.sync += [running_sum.eq(hw), keys[0].eq(here), keys[1].eq(keys[0])]
+                    m.d.comb += [here.hw.eq(hw), here.h.eq(scan_key.data.count)]
+                m.d.sync += [keys[0].eq(here), keys[1].eq(keys[0])]
                 if geometry:
-                    # Stage 1's bin stands on the road: it holds pixels, they span the height
-                    # and reach down to the road row (docs/model.md §3.1).
+                    # Stage 1's window stands on the road: enough foot pixels and enough head
+                    # pixels (docs/model.md §3.1).
+                    k = c.standing_pixels
                     m.d.sync += [
-                        upright[0].eq(key_ok & (scan_key.data != 0) &
-                                      (bottom_data - top_data >= need_data) &
-                                      (bottom_data >= road_data)),
+                        upright[0].eq(Cat(*[window_sum(total, name) >= k
+                                            for name, total in support_sums.items()]).all()),
                         upright[1].eq(upright[0]),
                     ]
                 else:
@@ -361,8 +374,8 @@ class PostFilter(wiring.Component):
                              at_high.eq(d0 == high), at_low.eq(d0 <= low)]
                 with m.If(looking):
                     # Strictly greater replaces: on ties the first seen, the nearest, stays.
-                    with m.If(at_high | (scan_key.data > best_count)):
-                        m.d.sync += [best.eq(looked_at), best_count.eq(scan_key.data)]
+                    with m.If(at_high | (scan_key.data.count > best_count)):
+                        m.d.sync += [best.eq(looked_at), best_count.eq(scan_key.data.count)]
                     with m.If(at_low):
                         m.next = "RESULT"
 

@@ -10,7 +10,7 @@ import numpy as np
 __all__ = [
     "SUM_BITS", "ADDRESS_BITS", "PROM_DEPTH", "GRADIENT_BITS", "GRADIENT_MAX",
     "DISTANCE_BITS", "prom_address", "gradient_table", "sobel_table", "distance_table",
-    "lateral_limit_table", "object_rows_table", "road_row_table",
+    "lateral_limit_table", "head_row_table", "road_row_table", "SUPPORT_MAX",
 ]
 
 #: Bits of a column sum ``NW + 2W + SW`` of 8-bit pixels (at most 1020).
@@ -25,6 +25,9 @@ GRADIENT_BITS = 7
 GRADIENT_MAX = 63
 #: Bits of a distance-table word, centimetres.
 DISTANCE_BITS = 16
+#: The geometry check's per-bin counts of foot and head pixels saturate here (3 bits each), the
+#: most ``StereoConfig.standing_pixels`` may ask for (docs/model.md §3.1).
+SUPPORT_MAX = 7
 
 
 def prom_address(left_sum, right_sum):
@@ -131,26 +134,35 @@ def _rows_per_metre(config):
         config.baseline_m * config.steps_per_pixel)
 
 
-def object_rows_table(config):
-    """The geometry check's height test by disparity step (docs/model.md §3.1): the least
-    ``bottom − top`` a peak's bin must span, ``ceil(min(min_object_height_m · d / B, H / 2)) − 1``
-    (never below 0), so that the test is ``bottom − top >= table[d]`` in integers for the model
-    and the gateware alike. All zeros without the check."""
+def head_row_table(config):
+    """The geometry check's height test by disparity step (docs/model.md §3.1): the lowest row
+    in which a counted pixel of bin ``d`` stands at least ``min_object_height_m`` above the road,
+    ``floor(cy + (camera_height_m − min_object_height_m) · d / B)`` clipped to ``−1 … H − 1``
+    (``cy = (H − 1) / 2``; −1: not even row 0 is that high), so that a pixel in row ``y`` is a
+    *head* pixel when ``y <= table[d]``. All zeros without the check."""
     if not config.geometry_check:
         return np.zeros(config.disparities, dtype=np.int64)
-    rows = np.minimum(config.min_object_height_m * _rows_per_metre(config), config.height / 2)
-    return np.maximum(np.ceil(rows - 1e-9) - 1, 0).astype(np.int64)
+    per_m = _rows_per_metre(config)
+    row = np.floor((config.height - 1) / 2 +
+                   (config.camera_height_m - config.min_object_height_m) * per_m + 1e-9)
+    return np.clip(row, -1, config.height - 1).astype(np.int64)
 
 
 def road_row_table(config):
     """The geometry check's road test by disparity step (docs/model.md §3.1): the highest row
-    a peak's lowest counted pixel may lie in, ``ceil(min(cy + camera_height_m · d / B, H − 1)
-    − road_tolerance_m · d / B)`` clipped to ``0 … H − 1`` (``cy = (H − 1) / 2``), so that the
-    test is ``bottom >= table[d]``. All zeros without the check."""
+    in which a counted pixel of bin ``d`` is a *foot* pixel (``y >= table[d]``), clipped to
+    ``0 … H − 1``. With the road row ``y_road = cy + camera_height_m · d / B`` in the frame,
+    ``ceil(y_road − road_tolerance_m · d / B)``: within ``road_tolerance_m`` of the road. With
+    the road below the frame (a near object's base out of view), the smaller of
+    ``ceil(H − 1 − road_tolerance_m · d / B)`` and ``ceil(y_road − near_tolerance_m · d / B)``:
+    within the tolerance of the frame's last row, or within ``near_tolerance_m`` of the road.
+    All zeros without the check."""
     if not config.geometry_check:
         return np.zeros(config.disparities, dtype=np.int64)
     per_m = _rows_per_metre(config)
-    road = np.minimum((config.height - 1) / 2 + config.camera_height_m * per_m,
-                      config.height - 1)
-    row = np.ceil(road - config.road_tolerance_m * per_m - 1e-9)
+    road = (config.height - 1) / 2 + config.camera_height_m * per_m
+    last = config.height - 1
+    row = np.ceil(np.minimum(road, last) - config.road_tolerance_m * per_m - 1e-9)
+    near = np.ceil(road - config.near_tolerance_m * per_m - 1e-9)
+    row = np.where(road > last, np.minimum(row, near), row)
     return np.clip(row, 0, config.height - 1).astype(np.int64)

@@ -9,7 +9,7 @@ import sys
 
 from ..hdl.tables import distance_table
 from .model import CAMERAS, run_model, window_histogram
-from .result import EXTENT_MAPS, StereoResult
+from .result import SUPPORT_MAPS, StereoResult
 
 __all__ = ["BACKENDS", "GATEWARE_STAGES", "run_numpy", "run_amaranth", "run_verilator"]
 
@@ -84,7 +84,7 @@ def _from_frame(config, backend, frame):
     maps["multi"] = frame["multi"]
     maps["histogram"] = frame["histogram"]
     maps["windowed_histogram"] = window_histogram(frame["histogram"], config)
-    for name in EXTENT_MAPS:
+    for name in SUPPORT_MAPS:
         if name in frame:
             maps[name] = frame[name]
     r = frame["result"]

@@ -36,10 +36,14 @@ _FIELD_HELP = {
     "min_disparity": "smallest disparity, in pixels, the peak search considers",
     "roi": "histogram region of interest X0,Y0,X1,Y1 (half-open) or 'none'",
     "lane_half_width_m": "lateral gate of the histogram in metres, or 'none'",
-    "min_object_height_m": "geometry check of the peak: least height in metres its pixels "
-                           "span, standing on the road, or 'none' (off)",
-    "road_tolerance_m": "geometry check: how far above the road, in metres, a peak's lowest "
-                        "pixel may lie",
+    "min_object_height_m": "geometry check of the peak: the height in metres above the road "
+                           "its head pixels reach, or 'none' (off)",
+    "road_tolerance_m": "geometry check: how far above the road, in metres, its foot pixels "
+                        "may lie",
+    "near_tolerance_m": "geometry check: the same where the road lies below the frame (a near "
+                        "object's base out of view)",
+    "standing_pixels": "geometry check: foot pixels, and head pixels, a peak's window must "
+                       "hold (1-7)",
     "camera_height_m": "height of the cameras above the road in metres (the geometry check)",
     "baseline_m": "camera baseline in metres",
     "focal_px": "focal length in pixels",

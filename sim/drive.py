@@ -20,7 +20,7 @@ from ..hdl.matcher import Matcher
 from ..hdl.post_filter import PostFilter, histogram_fields
 from ..hdl.raster import EDGE_LAYOUT, input_layout
 from ..hdl.tables import GRADIENT_BITS
-from .result import EXTENT_MAPS
+from .result import SUPPORT_MAPS
 
 __all__ = [
     "CLOCK_PERIOD", "gap_pattern", "stream_put", "collect", "decoder", "simulate", "raster",
@@ -587,7 +587,7 @@ def run_core(config, triplets, *, gaps=0.0, stalls=0.0, seed=0, wait_ready=True,
             "multi": multi,
             "histogram": bins[0] if bins is not None else None,
             **({name: bins[n] if bins is not None else None
-                for n, name in enumerate(EXTENT_MAPS, 1)} if config.geometry_check else {}),
+                for n, name in enumerate(SUPPORT_MAPS, 1)} if config.geometry_check else {}),
             "result": {name: value for name, value in results[k].items()
                        if name not in ("fault", "latest")},
             "fault": results[k]["fault"],
@@ -679,8 +679,8 @@ def run_matcher(config, frames, *, gaps=0.0, stalls=0.0, seed=0, delays=None):
 def run_post_filter(config, disparities):
     """Run D maps (−1 where no match) through the :class:`~trinocular.hdl.post_filter.PostFilter`.
 
-    Returns one ``(result dict, histogram, cycles from the last pixel to done, extents)`` per
-    map; ``extents`` holds :data:`EXTENT_MAPS` with the geometry check, else nothing.
+    Returns one ``(result dict, histogram, cycles from the last pixel to done, support)`` per
+    map; ``support`` holds :data:`SUPPORT_MAPS` with the geometry check, else nothing.
     """
     bin_fields = histogram_fields(config)
     dut = PostFilter(config)
@@ -716,7 +716,7 @@ def run_post_filter(config, disparities):
                 if len(histogram) == config.disparities:
                     bins = np.array(histogram, dtype=np.int64).T
                     out[-1][1] = bins[0]
-                    out[-1][3] = dict(zip(EXTENT_MAPS, bins[1:]))
+                    out[-1][3] = dict(zip(SUPPORT_MAPS, bins[1:]))
 
     async def finisher(ctx):
         while len(out) < len(disparities) or out[-1][1] is None:

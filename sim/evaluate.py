@@ -187,13 +187,18 @@ class ClutterCase:
         return hit and not any(far - 1 <= px <= near + 1 for far, near in self.in_lane)
 
 
+#: The fields of the geometry check of the peak (docs/model.md §3.1), as the robust preset sets
+#: them for the peers' post filter.
+GEOMETRY_FIELDS = ("min_object_height_m", "road_tolerance_m", "near_tolerance_m",
+                   "standing_pixels")
+
+
 def clutter_rules():
     """The rules the cluttered roads compare, by name: the three presets, and the post filter
     the peers' disparities (whole pixels) go through, the paper's with the geometry check."""
     rules = {name: StereoConfig.preset(name) for name in ("paper", "half", "robust")}
     robust = PRESETS["robust"]
-    peers = rules["paper"].replace(min_object_height_m=robust["min_object_height_m"],
-                                   road_tolerance_m=robust["road_tolerance_m"])
+    peers = rules["paper"].replace(**{name: robust[name] for name in GEOMETRY_FIELDS})
     return rules, peers
 
 
@@ -213,13 +218,18 @@ def clutter_case(spec):
         d = peer_disparity(kind, scene.center, scene.right, peer_rule)
         p = _nearest(np.where(edges, d, -1), peer_rule)
         found[kind] = (p.found, float(p.disparity))
-    gate = rules["half"].lane_half_width_m
-    in_lane = tuple((o["far_disparity"], o["disparity"]) for o in scene.truth["objects"]
+    return clutter_case_of(spec, scene.truth, found, rules["half"].lane_half_width_m)
+
+
+def clutter_case_of(spec, truth, found, gate):
+    """The :class:`ClutterCase` of a scene of ``spec`` with ``truth`` (its ``truth.json``) and
+    the rules' ``found``: the vehicles of the clutter reaching into the lateral ``gate``
+    (metres) are the ones a right answer may also name."""
+    in_lane = tuple((o["far_disparity"], o["disparity"]) for o in truth["objects"]
                     if o["label"] == LABELS["other_vehicle"] and abs(o["x"]) - o["width"] / 2
                     <= gate)
     return ClutterCase(spec.clutter, spec.lead_distance_m, spec.illumination, spec.seed,
-                       scene.truth["lead_disparity"], scene.truth["lead_visible"], found,
-                       in_lane)
+                       truth["lead_disparity"], truth["lead_visible"], found, in_lane)
 
 
 def lead_kind_of(seed):
@@ -384,8 +394,8 @@ def _detection_sweep(config, distances, illuminations, seeds, peers=True):
     the next lane (the table's sweep has those)."""
     specs = [SceneSpec(lead_distance_m=d, illumination=i, seed=REPORT_SEED + seed)
              for d in distances for i in illuminations for seed in range(seeds)]
-    rule = "half-pixel rule" if config.half_disparities else "paper's rule"
-    return _cases(config, specs, peers=peers, label=f"every metre, {rule}")
+    return _cases(config, specs, peers=peers,
+                  label=f"every metre, {config.preset_name or 'custom'} preset")
 
 
 def _empty_sweep(config, illuminations, seeds):
@@ -397,12 +407,14 @@ def _empty_sweep(config, illuminations, seeds):
     return _cases(config, specs, peers=False, label="no vehicle")
 
 
-def detection_columns(config, paper, half=None):
+def detection_columns(config, paper, half=None, robust=None):
     """``{name: [(case, within ±1 d)]}``: the core with the paper's rule (and the half-pixel
-    rule, on the same scenes), and the peers through the same post filter."""
+    rule and the robust preset, on the same scenes), and the peers through the same post
+    filter."""
     columns = {"paper's rule": [(c, c.within_quantisation) for c in paper]}
-    if half is not None:
-        columns["half-pixel rule"] = [(c, c.within_quantisation) for c in half]
+    for name, cases in (("half-pixel rule", half), ("robust preset", robust)):
+        if cases is not None:
+            columns[name] = [(c, c.within_quantisation) for c in cases]
     for kind in ("StereoBM", "StereoSGBM"):
         columns[kind] = [(c, _peer_within(c, kind, config)) for c in paper]
     return columns
@@ -492,6 +504,11 @@ def half_config(config):
     return config.replace(**PRESETS["half"])
 
 
+def robust_config(config):
+    """The robust preset beside ``config``: the same, with the ``robust`` preset's fields."""
+    return config.replace(**PRESETS["robust"])
+
+
 def _rule_defaults(config):
     steps = "step" if config.histogram_window == 1 else "steps"
     return f"window ±{config.histogram_window} {steps}, threshold {config.histogram_threshold}"
@@ -508,7 +525,7 @@ def _span(distances):
     return ", ".join(f"{d:g}" for d in distances)
 
 
-def _summary(config, cases, tsukuba, dense=None, half=None, empty=None):
+def _summary(config, cases, tsukuba, dense=None, half=None, empty=None, robust=None):
     """Sentences computed from the results: what works, where it fails, by how much."""
     lines = []
     if dense:
@@ -527,6 +544,12 @@ def _summary(config, cases, tsukuba, dense=None, half=None, empty=None):
             lines.append(f"- The same scenes with half-pixel disparities (the default, "
                          f"`--preset half`, "
                          f"docs/model.md §2.1, {_rule_defaults(half_config(config))}): "
+                         f"**{ok} of {len(near)} ({100 * ok / len(near):.1f} %)**.")
+        if robust:
+            near = [c for c in robust if c.distance <= 60]
+            ok = sum(c.within_quantisation for c in near)
+            lines.append(f"- The same scenes with the robust preset (`--preset robust`: half "
+                         f"pixels and the geometry check of the peak, docs/model.md §3.1): "
                          f"**{ok} of {len(near)} ({100 * ok / len(near):.1f} %)**.")
     if empty:
         lines.append("- Vehicle-free scenes of those seeds, false detections: " + ", ".join(
@@ -769,10 +792,15 @@ def evaluate(out_dir, *, quick=False, seeds=None, data_dir=None, verilator=True)
     dense = _detection_sweep(config, dense_distances, SWEEP_ILLUMINATIONS, dense_seeds)
     half = _detection_sweep(half_config(config), dense_distances, SWEEP_ILLUMINATIONS,
                             dense_seeds, peers=False)
+    robust = _detection_sweep(robust_config(config), dense_distances, SWEEP_ILLUMINATIONS,
+                              dense_seeds, peers=False)
     empty = {"paper's rule": _empty_sweep(config, SWEEP_ILLUMINATIONS, dense_seeds),
              "half-pixel rule": _empty_sweep(half_config(config), SWEEP_ILLUMINATIONS,
-                                             dense_seeds)}
-    detection = _detection_section(config, detection_columns(config, dense, half), out, empty)
+                                             dense_seeds),
+             "robust preset": _empty_sweep(robust_config(config), SWEEP_ILLUMINATIONS,
+                                           dense_seeds)}
+    detection = _detection_section(config, detection_columns(config, dense, half, robust), out,
+                                   empty)
     clutter_cases = _clutter_cases(quick)
     clutter, clutter_totals, clutter_missed = _clutter_section(clutter_cases)
     clutter_distances = sorted({c.distance for c in clutter_cases if c.distance is not None})
@@ -793,7 +821,7 @@ def evaluate(out_dir, *, quick=False, seeds=None, data_dir=None, verilator=True)
         "",
         "## Summary",
         "",
-        *_summary(config, cases, tfig if tsukuba else None, dense, half, empty),
+        *_summary(config, cases, tfig if tsukuba else None, dense, half, empty, robust),
         _clutter_summary(clutter_totals),
         "",
         "## Detection at every metre",
@@ -803,7 +831,8 @@ def evaluate(out_dir, *, quick=False, seeds=None, data_dir=None, verilator=True)
         f"seed(s) each (seeds from {REPORT_SEED}; the defaults were chosen on seeds "
         f"{TUNING_SEEDS.start}…{TUNING_SEEDS.stop - 1}): a grid dense enough that a failure "
         "between the table's distances shows. *Within ±1 d* as in the table below; the "
-        "half-pixel rule (docs/model.md §2.1) on the same scenes; the peers through the "
+        "half-pixel rule (docs/model.md §2.1) and the robust preset (§3.1) on the same "
+        "scenes; the peers through the "
         "paper's post filter on the same centre edge pixels.",
         "",
         detection,
@@ -845,6 +874,7 @@ def evaluate(out_dir, *, quick=False, seeds=None, data_dir=None, verilator=True)
         "![measured against true distance](distance.png)",
     ]
     figures = {"cases": cases, "false_detections": false, "dense": dense, "half": half,
+               "robust": robust,
                "empty": empty, "clutter": clutter_totals}
 
     if tsukuba is not None:
@@ -853,7 +883,9 @@ def evaluate(out_dir, *, quick=False, seeds=None, data_dir=None, verilator=True)
                      "University of Tsukuba multiview data (Scharstein & Szeliski, IJCV 2002), "
                      "the 256 × 256 window rows 16…271, columns 64…319, centre view col3. "
                      "*Coverage*: matched centre edge pixels / centre edge pixels. The peers are "
-                     "scored on the same pixels the core matched.", "", tsukuba]
+                     "scored on the same pixels the core matched. The robust preset matches as "
+                     "the half-pixel rule does (its geometry check is in the post filter): its "
+                     "per-pixel figures are the half-pixel rows.", "", tsukuba]
     _progress("ablations", 0, 1)
     light, matching = _ablation_section(config, seeds, distances)
     _progress("ablations", 1, 1)

@@ -15,17 +15,19 @@ import numpy as np
 
 from ..hdl.config import StereoConfig
 from ..hdl.tables import (
+    SUPPORT_MAX,
     distance_table,
     gradient_table,
+    head_row_table,
     lateral_limit_table,
-    object_rows_table,
     prom_address,
     road_row_table,
 )
 
 __all__ = [
     "column_sums", "gradient", "thin", "segment_filter", "features", "widen", "match",
-    "histogram", "window_histogram", "nearest_peak", "post_filter", "PeakResult", "ModelResult",
+    "histogram", "histogram_support", "standing", "window_histogram", "nearest_peak",
+    "post_filter", "PeakResult", "ModelResult",
     "stereo",
     "run_model",
     "NO_MATCH", "CAMERAS",
@@ -227,32 +229,40 @@ def histogram(disparity, config):
     return np.bincount(steps, minlength=config.disparities).astype(np.int64)
 
 
-def histogram_extents(disparity, config):
-    """``(top, bottom)``: the first and the last row of the pixels ``H[d]`` counts, by bin
-    (beyond the paper, the geometry check of docs/model.md §3.1); 0 and 0 for an empty bin.
+def histogram_support(disparity, config):
+    """``(feet, heads)``: by bin, how many of the pixels ``H[d]`` counts are *foot* pixels,
+    within ``road_tolerance_m`` of the road (row ``y >= road_row_table[d]``), and how many are
+    *head* pixels, at least ``min_object_height_m`` above it (``y <= head_row_table[d]``);
+    each saturating at :data:`~trinocular.hdl.tables.SUPPORT_MAX` (beyond the paper, the
+    geometry check of docs/model.md §3.1; all zeros without the check).
 
-    The map arrives in raster order, so ``top`` is the row of a bin's first pixel and
-    ``bottom`` that of its last: the gateware writes them without comparing.
+    A pixel of bin ``d`` in row ``y`` lies ``camera_height_m − (y − cy) · B / d`` above the
+    road, so both tests are one comparison of its row with a table by bin.
     """
+    n = config.disparities
+    if not config.geometry_check:
+        return np.zeros(n, np.int64), np.zeros(n, np.int64)
     steps, rows = _counted(disparity, config)
-    top = np.full(config.disparities, config.height, np.int64)
-    bottom = np.zeros(config.disparities, np.int64)
-    np.minimum.at(top, steps, rows)
-    np.maximum.at(bottom, steps, rows)
-    top[top == config.height] = 0                    # an empty bin
-    return top, bottom
+    feet = np.bincount(steps[rows >= road_row_table(config)[steps]], minlength=n)
+    heads = np.bincount(steps[rows <= head_row_table(config)[steps]], minlength=n)
+    return (np.minimum(feet, SUPPORT_MAX).astype(np.int64),
+            np.minimum(heads, SUPPORT_MAX).astype(np.int64))
 
 
-def standing(hist, top, bottom, config):
-    """Which bins pass the geometry check (docs/model.md §3.1): they hold pixels that span at
-    least ``min_object_height_m`` (``tables.object_rows_table``) and reach down to within
-    ``road_tolerance_m`` of the road (``tables.road_row_table``).
-    An upright object standing on the road at that distance passes; a phantom of chance
-    coincidences near the horizon does not. Every bin passes without the check."""
+def standing(feet, heads, config):
+    """Which bins pass the geometry check (docs/model.md §3.1): the window ``d − w … d + w``
+    (the one ``Hw[d]`` sums) holds at least ``standing_pixels`` foot pixels and as many head
+    pixels (:func:`histogram_support`). An upright object standing on the road at that
+    distance passes; a phantom of chance coincidences near the horizon, with at most a stray
+    pixel on the road, does not. Every bin passes without the check.
+
+    The counts saturate, and yet the test is exact: a window sum of counts capped at
+    ``SUPPORT_MAX >= standing_pixels`` reaches ``standing_pixels`` exactly when the sum of
+    the true counts does."""
     if not config.geometry_check:
         return np.ones(config.disparities, bool)
-    return ((np.asarray(hist) > 0) & (bottom - top >= object_rows_table(config)) &
-            (bottom >= road_row_table(config)))
+    k = config.standing_pixels
+    return (window_histogram(feet, config) >= k) & (window_histogram(heads, config) >= k)
 
 
 def window_histogram(hist, config):
@@ -314,7 +324,7 @@ def nearest_peak(hist, windowed, config, upright=None):
     w = config.histogram_window
     if upright is None:
         if config.geometry_check:
-            raise ValueError("the geometry check needs the bins' extents: pass upright")
+            raise ValueError("the geometry check needs the bins' support: pass upright")
         upright = np.ones(config.disparities, bool)
     for d in range(config.max_step, config.min_step - 1, -1):
         here = key[d + 1]
@@ -335,7 +345,7 @@ class ModelResult:
     ``maps`` holds ``gradient_{cam}`` (int8), ``edges_{cam}_{pos,neg}``,
     ``segments_{cam}_{pos,neg}`` (bool), ``disparity`` (int16, −1 where no match), ``multi``
     (bool), ``histogram`` and ``windowed_histogram`` (int64), and with the geometry check
-    ``histogram_top`` and ``histogram_bottom`` (int64, :func:`histogram_extents`).
+    ``histogram_feet`` and ``histogram_heads`` (int64, :func:`histogram_support`).
     """
 
     config: StereoConfig
@@ -353,19 +363,19 @@ class ModelResult:
         return int(distance_table(self.config)[self.peak.disparity]) if self.peak.found else 0
 
 
-def post_filter(disparity, config, extents=None):
+def post_filter(disparity, config, support=None):
     """Post filtering of a disparity map (§4.1): ``(histogram, windowed histogram, peak)``.
 
-    With the geometry check, ``extents`` (a dict) receives ``histogram_top`` and
-    ``histogram_bottom`` (:func:`histogram_extents`)."""
+    With the geometry check, ``support`` (a dict) receives ``histogram_feet`` and
+    ``histogram_heads`` (:func:`histogram_support`)."""
     hist = histogram(disparity, config)
     windowed = window_histogram(hist, config)
     upright = None
     if config.geometry_check:
-        top, bottom = histogram_extents(disparity, config)
-        upright = standing(hist, top, bottom, config)
-        if extents is not None:
-            extents.update(histogram_top=top, histogram_bottom=bottom)
+        feet, heads = histogram_support(disparity, config)
+        upright = standing(feet, heads, config)
+        if support is not None:
+            support.update(histogram_feet=feet, histogram_heads=heads)
     return hist, windowed, nearest_peak(hist, windowed, config, upright)
 
 
@@ -377,10 +387,10 @@ def stereo(config, segments):
     ``windowed_histogram``; ``peak`` is the :class:`PeakResult`.
     """
     disparity, multi = match(segments["right"], segments["center"], segments["left"], config)
-    extents = {}
-    hist, windowed, peak = post_filter(disparity, config, extents)
+    support = {}
+    hist, windowed, peak = post_filter(disparity, config, support)
     maps = {"disparity": disparity, "multi": multi, "histogram": hist,
-            "windowed_histogram": windowed, **extents}
+            "windowed_histogram": windowed, **support}
     return maps, peak
 
 

@@ -11,7 +11,7 @@ import numpy as np
 
 from ..hdl.config import StereoConfig
 
-__all__ = ["InputError", "StereoResult", "MAP_DTYPES", "EXTENT_MAPS", "map_dtypes",
+__all__ = ["InputError", "StereoResult", "MAP_DTYPES", "SUPPORT_MAPS", "map_dtypes",
            "write_atomically", "staged_folder"]
 
 #: Every map a run writes as ``.npy``, with its dtype.
@@ -26,16 +26,17 @@ MAP_DTYPES = {
     "histogram": np.int64,
     "windowed_histogram": np.int64,
 }
-#: The maps of the geometry check (``StereoConfig.min_object_height_m``): each bin's first and
-#: last row, in the order the histogram stream sends them after the count.
-EXTENT_MAPS = ("histogram_top", "histogram_bottom")
+#: The maps of the geometry check (``StereoConfig.min_object_height_m``): each bin's foot and
+#: head pixels (``model.histogram_support``), in the order the histogram stream sends them after
+#: the count.
+SUPPORT_MAPS = ("histogram_feet", "histogram_heads")
 
 
 def map_dtypes(config):
     """Every map a run of ``config`` writes, with its dtype: :data:`MAP_DTYPES`, and
-    :data:`EXTENT_MAPS` with the geometry check."""
-    extents = {name: np.int64 for name in EXTENT_MAPS} if config.geometry_check else {}
-    return {**MAP_DTYPES, **extents}
+    :data:`SUPPORT_MAPS` with the geometry check."""
+    support = {name: np.int64 for name in SUPPORT_MAPS} if config.geometry_check else {}
+    return {**MAP_DTYPES, **support}
 
 
 class InputError(Exception):

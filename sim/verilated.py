@@ -40,7 +40,7 @@ from .drive import (
     ready_pattern,
 )
 from .export import ports_of, to_verilog
-from .result import EXTENT_MAPS, InputError
+from .result import SUPPORT_MAPS, InputError
 from .tools import find_tool
 
 __all__ = ["Probe", "verilator_command", "build", "build_tracker", "run", "run_tracker",
@@ -268,7 +268,7 @@ def run(config, left, center, right, *, gaps=0.0, stalls=0.0, seed=0, max_cycles
         "multi": multi,
         "histogram": field_reader(histogram_layout(config), "count")(hist_raw),
         **({name: field_reader(histogram_layout(config), field)(hist_raw)
-            for name, field in zip(EXTENT_MAPS, ("top", "bottom"))}
+            for name, field in zip(SUPPORT_MAPS, ("feet", "heads"))}
            if config.geometry_check else {}),
         "result": {key: bool(v) if key == "found" else int(v) for key, v in result.items()},
         "fault": bool(fault),

@@ -107,6 +107,7 @@ def command(name, triplet, work, *extra):
     (["--min-object-height-m", "-0.5"], ["min_object_height_m must be a positive number"]),
     (["--road-tolerance-m", "none"], ["argument --road-tolerance-m: not a number: 'none'"]),
     (["--camera-height-m", "0"], ["camera_height_m must be a positive number, not 0.0"]),
+    (["--standing-pixels", "0"], ["standing_pixels must be an integer from 1 to 7, not 0"]),
     (["--no-such-flag"], ["unrecognized arguments: --no-such-flag"]),
 ])
 def test_bad_configuration(capsys, triplet, work, name, flags, fragments):

@@ -49,6 +49,9 @@ def test_frozen():
     ("lane_half_width_m", -1.0, "lane_half_width_m must be a positive number, not -1.0"),
     ("min_object_height_m", 0.0, "min_object_height_m must be a positive number, not 0.0"),
     ("road_tolerance_m", None, "road_tolerance_m must be a positive number, not None"),
+    ("near_tolerance_m", -0.9, "near_tolerance_m must be a positive number, not -0.9"),
+    ("standing_pixels", 8, "standing_pixels must be an integer from 1 to 7, not 8"),
+    ("standing_pixels", 2.0, "standing_pixels must be an integer from 1 to 7, not 2.0"),
     ("camera_height_m", float("inf"), "camera_height_m must be a positive number, not inf"),
     ("roi", (0, 0, 10), "roi must be None or a tuple (x0, y0, x1, y1) of 4 integers, "
                         "not (0, 0, 10)"),
@@ -107,7 +110,8 @@ def test_presets():
     assert half.half_disparities and half.histogram_threshold == 20 and half.width == 64
     assert StereoConfig.preset("half", histogram_threshold=12).histogram_threshold == 12
     robust = StereoConfig.preset("robust")
-    assert robust == StereoConfig(min_object_height_m=0.5, road_tolerance_m=0.5)
+    assert robust == StereoConfig(min_object_height_m=0.5, road_tolerance_m=0.3,
+                                  near_tolerance_m=0.9, standing_pixels=3)
     for name in PRESETS:
         assert StereoConfig.preset(name, width=64, max_disparity=12).preset_name == name
     assert StereoConfig(histogram_threshold=7).preset_name is None

@@ -7,7 +7,7 @@ from trinocular.hdl.config import StereoConfig
 from trinocular.hdl.core import StereoCore
 from trinocular.sim import model
 from trinocular.sim.drive import run_core
-from trinocular.sim.result import EXTENT_MAPS
+from trinocular.sim.result import SUPPORT_MAPS
 from trinocular.sim.synth import frame_period_cycles
 
 from conftest import SMALL, SMALL_PAPER
@@ -18,8 +18,8 @@ WIDE_PAPER = StereoConfig.preset("paper", width=64, height=32, max_disparity=12)
 
 def assert_frame_equals_model(config, frame, triplet):
     ref = model.run_model(config, *triplet)
-    extents = EXTENT_MAPS if config.geometry_check else ()
-    for name in ("disparity", "multi", "histogram", *extents):
+    support = SUPPORT_MAPS if config.geometry_check else ()
+    for name in ("disparity", "multi", "histogram", *support):
         np.testing.assert_array_equal(frame[name], ref.maps[name], err_msg=name)
     assert frame["result"] == {"nearest_disparity": ref.peak.disparity, "found": ref.peak.found,
                                "peak_count": ref.peak.peak_count,
@@ -59,7 +59,8 @@ def test_road_scene_finds_the_vehicle(three_frames):
 @pytest.mark.parametrize("config", [
     WIDE.replace(lanes=4, parallel_disparities=2),
     WIDE.replace(histogram_threshold=8, roi=(8, 4, 56, 28)),
-    # The geometry check (docs/model.md §3.1), at a height the 32-row frame can hold.
+    # The geometry check (docs/model.md §3.1), cameras low enough for the 32-row frame to
+    # hold head and foot rows.
     WIDE.replace(histogram_threshold=8, min_object_height_m=0.3, camera_height_m=0.4),
 ], ids=["64x32-l4-p2", "64x32-roi", "64x32-geometry"])
 def test_other_configurations(config):

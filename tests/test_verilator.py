@@ -13,7 +13,7 @@ from trinocular.hdl.tracker import GapTracker, TrackerParams
 from trinocular.sim import api, verilated
 from trinocular.sim.drive import run_core
 from trinocular.sim.export import make_unit, to_verilog
-from trinocular.sim.result import map_dtypes
+from trinocular.sim.result import SUPPORT_MAPS, map_dtypes
 from trinocular.sim.scene import SceneSpec, render_scene
 
 from conftest import SMALL, tsukuba_triplet
@@ -79,16 +79,17 @@ def test_full_frame_of_either_rule_equals_the_model(full_build, distance):
 
 
 def test_full_frame_of_the_robust_preset_on_a_cluttered_road_equals_the_model():
-    # The geometry check (docs/model.md §3.1) at 256 x 256: every map, the bins' extents
-    # included, bit-exact, on heavy clutter where the half preset reports a phantom and the
-    # robust one the lead vehicle.
+    # The geometry check (docs/model.md §3.1) at 256 x 256: every map, the bins' foot and
+    # head pixels included, bit-exact, on heavy clutter where the half preset reports a
+    # phantom and the robust one the lead vehicle.
     robust = StereoConfig.preset("robust")
     scene = render_scene(robust, SceneSpec(lead_distance_m=30.0, seed=3, clutter="heavy"))
     images = (scene.left, scene.center, scene.right)
     reference = api.run(robust, *images, backend="numpy")
     result = api.run(robust, *images, backend="verilator", gaps=0.1, stalls=0.2, seed=5)
     assert_same_maps(result, reference)
-    assert {"histogram_top", "histogram_bottom"} <= result.maps.keys()
+    assert set(SUPPORT_MAPS) <= result.maps.keys()
+    assert result.maps["histogram_feet"].any() and result.maps["histogram_heads"].any()
     assert result.found and abs(result.nearest_disparity - 6.4) <= 1
     half = api.run(FULL, *images, backend="numpy")
     assert half.found and half.nearest_disparity > 10          # a phantom, nearer
