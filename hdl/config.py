@@ -9,7 +9,7 @@ from dataclasses import asdict, dataclass, fields, replace
 
 from .tables import SUPPORT_MAX
 
-__all__ = ["StereoConfig", "MAX_SIZE", "PRESETS", "require_config"]
+__all__ = ["StereoConfig", "MAX_SIZE", "PRESETS", "DEFAULT_PRESET", "require_config"]
 
 #: Largest frame side the address counters are sized for.
 MAX_SIZE = 4096
@@ -102,7 +102,8 @@ class StereoConfig:
         object stands on the road) and as many at least this height above it (*head* pixels:
         it is upright). Phantoms of chance coincidences among repeated roadside structure lie
         in a few rows near the horizon, with at most a stray pixel on the road, and fail it.
-        ``None`` (the default) disables the check.
+        Default 0.5 (the ``robust`` preset, the defaults); ``None`` disables the check (the
+        ``half`` and ``paper`` presets).
     road_tolerance_m : float
         With the geometry check, how far above the road (the row ``cy + camera_height_m · d /
         B``, or the frame's last row when that lies below the frame) a foot pixel may lie,
@@ -149,7 +150,7 @@ class StereoConfig:
     min_disparity: int = 2
     roi: tuple[int, int, int, int] | None = None
     lane_half_width_m: float | None = 1.5
-    min_object_height_m: float | None = None
+    min_object_height_m: float | None = 0.5
     road_tolerance_m: float = 0.3
     near_tolerance_m: float = 0.9
     standing_pixels: int = 3
@@ -299,20 +300,23 @@ class StereoConfig:
 
 
 #: Named sets of fields over the defaults, each stating every field in which they differ.
+#: ``robust`` (the defaults, :data:`DEFAULT_PRESET`): the half preset with the geometry check of
+#: the peak (docs/model.md §3.1), its height, tolerances and standing pixels chosen on cluttered
+#: scenes of the tuning seeds (``scripts/sweep_geometry.py``); chosen by docs/results/
+#: evaluation.md on measuring seeds (cluttered roads: every lead vehicle and no phantom, against
+#: the half preset's 5 % and 93 phantoms in 100; clean roads 5–60 m: 100 % against 99.7 %).
 #: ``half``: half-pixel disparities (docs/model.md §2.1) with the post-filter threshold chosen
 #: for them on the tuning seeds (``scripts/sweep_defaults.py --every-metre``: window ±1 step,
-#: threshold 20): the defaults, chosen by docs/results/evaluation.md (lead vehicle found within
-#: ±1 px in 99.7 % of the scenes against the paper rule's 89.5 %). ``paper``: the paper's rules,
-#: whole-pixel disparities, with the threshold chosen for them (12). ``robust``: the half
-#: preset with the geometry check of the peak (docs/model.md §3.1), its height, tolerances and
-#: standing pixels chosen on cluttered scenes of the tuning seeds
-#: (``scripts/sweep_geometry.py``).
+#: threshold 20), no geometry check. ``paper``: the paper's rules, whole-pixel disparities,
+#: with the threshold chosen for them (12), no geometry check.
 PRESETS = {
-    "half": {"half_disparities": True, "histogram_threshold": 20, "min_object_height_m": None},
-    "paper": {"half_disparities": False, "histogram_threshold": 12, "min_object_height_m": None},
     "robust": {"half_disparities": True, "histogram_threshold": 20, "min_object_height_m": 0.5,
                "road_tolerance_m": 0.3, "near_tolerance_m": 0.9, "standing_pixels": 3},
+    "half": {"half_disparities": True, "histogram_threshold": 20, "min_object_height_m": None},
+    "paper": {"half_disparities": False, "histogram_threshold": 12, "min_object_height_m": None},
 }
+#: The preset ``StereoConfig()`` is, and the one commands take when ``--preset`` is not given.
+DEFAULT_PRESET = "robust"
 
 
 def require_config(config):

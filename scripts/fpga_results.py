@@ -9,10 +9,10 @@ Runs, each through `trinocular.sim.synth` exactly as `trinocular synth` does:
   16 AND gates) on ECP5-25k at 100 MHz;
 * ``keep_up_85k``: enough disparities in parallel to keep up with the cameras, on ECP5-85k;
 * ``paper_640x480_85k``: the paper's configuration at 640 x 480 on ECP5-85k;
-* ``half_25k``: the paper's configuration with half-pixel disparities (the ``half`` preset, the
-  defaults) on ECP5-25k;
-* ``robust_25k``: the ``robust`` preset (half pixels and the geometry check of the peak) on
+* ``half_25k``: the paper's configuration with half-pixel disparities (the ``half`` preset) on
   ECP5-25k;
+* ``robust_25k``: the ``robust`` preset (half pixels and the geometry check of the peak: the
+  defaults) on ECP5-25k;
 * ``asic_matcher``, ``asic_core``: NAND2 equivalents of the matcher alone and of the whole core
   (paper's configuration), memories listed apart;
 * ``tracker_25k``, ``asic_tracker``: the gap tracker after the core (``hdl/tracker.py``) on
@@ -34,7 +34,7 @@ from trinocular.sim.synth import synthesize, synthesize_asic
 PAPER = StereoConfig.preset("paper")
 KEEP_UP = PAPER.replace(parallel_disparities=8, overlap_frames=True)
 LARGE = PAPER.replace(width=640, height=480)
-HALF = StereoConfig.preset("half")      # the defaults
+HALF = StereoConfig.preset("half")
 ROBUST = StereoConfig.preset("robust")
 
 RUNS = {
@@ -84,8 +84,10 @@ def write_report(results, out):
     for name in ("half_25k", "robust_25k", "paper_25k", "keep_up_85k", "paper_640x480_85k"):
         if name in results:
             lines.append(_fpga_row(name, results[name]))
-    targets = [("half_25k", "the defaults (half-pixel disparities) on ECP5-25k: Fmax ≥ 100 MHz, "
-                            "≥ 100 frames/s", 100, 100),
+    targets = [("robust_25k", "the defaults (the robust preset) on ECP5-25k: Fmax ≥ 100 MHz, "
+                              "≥ 100 frames/s", 100, 100),
+               ("half_25k", "half-pixel disparities without the geometry check on ECP5-25k: "
+                            "Fmax ≥ 100 MHz, ≥ 100 frames/s", 100, 100),
                ("paper_25k", "the paper's configuration on ECP5-25k: Fmax ≥ 100 MHz, "
                              "≥ 200 frames/s", 100, 200),
                ("keep_up_85k", "keeping up with the cameras on ECP5-85k: Fmax ≥ 100 MHz, "

@@ -21,9 +21,10 @@ filter on a sub-pixel disparity, the centroid of the histogram over the peak's n
     python scripts/track_accuracy.py [--seeds 3] [--settle 15] [--sweep] [--alternatives]
                                      [--preset half|paper]
 
-``--preset`` picks the core's configuration: ``half`` (the defaults, half-pixel disparities,
-docs/model.md §2.1: the Kalman filter takes the peaks in pixels, the fixed-point filter the
-core's steps) or ``paper`` (whole pixels).
+``--preset`` picks the core's configuration: ``half`` (half-pixel disparities, as the defaults
+match, docs/model.md §2.1: the Kalman filter takes the peaks in pixels, the fixed-point filter
+the core's steps; the sequences are clean roads, where the defaults' geometry check changes no
+figure of the evaluation) or ``paper`` (whole pixels).
 """
 
 import argparse

@@ -12,7 +12,7 @@ import sys
 from dataclasses import fields
 from pathlib import Path
 
-from ..hdl.config import PRESETS, StereoConfig
+from ..hdl.config import DEFAULT_PRESET, PRESETS, StereoConfig
 from . import api, backends
 from .result import InputError, staged_folder, write_atomically
 
@@ -98,12 +98,12 @@ def _parse_roi(text):
 
 def _add_config_flags(parser):
     group = parser.add_argument_group("configuration (defaults as StereoConfig)")
-    group.add_argument("--preset", choices=list(PRESETS), default="half",
-                       help="a named set of the fields below, which flags then override: half "
-                            "(half-pixel disparities and the threshold chosen for them, the "
-                            "defaults), paper (the paper's rules: whole pixels, threshold 12) "
-                            "or robust (half with the geometry check of the peak, against "
-                            "phantom objects from roadside clutter) (default %(default)s)")
+    group.add_argument("--preset", choices=list(PRESETS), default=DEFAULT_PRESET,
+                       help="a named set of the fields below, which flags then override: "
+                            "robust (half-pixel disparities with the geometry check of the "
+                            "peak, against phantom objects from roadside clutter: the "
+                            "defaults), half (the same without the check) or paper (the "
+                            "paper's rules: whole pixels, threshold 12) (default %(default)s)")
     defaults = StereoConfig()
     for f in fields(StereoConfig):
         default = getattr(defaults, f.name)
@@ -120,7 +120,7 @@ def _config_overrides(args):
     """The fields ``--preset`` sets, and over them those given as flags."""
     fields_given = {k[len("config_"):]: v for k, v in vars(args).items()
                     if k.startswith("config_")}
-    return {**PRESETS[getattr(args, "preset", "half")], **fields_given}
+    return {**PRESETS[getattr(args, "preset", DEFAULT_PRESET)], **fields_given}
 
 
 def _make_config(args, **base):

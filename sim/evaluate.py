@@ -541,15 +541,15 @@ def _summary(config, cases, tsukuba, dense=None, half=None, empty=None, robust=N
         if half:
             near = [c for c in half if c.distance <= 60]
             ok = sum(c.within_quantisation for c in near)
-            lines.append(f"- The same scenes with half-pixel disparities (the default, "
-                         f"`--preset half`, "
+            lines.append(f"- The same scenes with half-pixel disparities (`--preset half`, "
                          f"docs/model.md §2.1, {_rule_defaults(half_config(config))}): "
                          f"**{ok} of {len(near)} ({100 * ok / len(near):.1f} %)**.")
         if robust:
             near = [c for c in robust if c.distance <= 60]
             ok = sum(c.within_quantisation for c in near)
-            lines.append(f"- The same scenes with the robust preset (`--preset robust`: half "
-                         f"pixels and the geometry check of the peak, docs/model.md §3.1): "
+            lines.append(f"- The same scenes with the robust preset (the default, `--preset "
+                         f"robust`: half pixels and the geometry check of the peak, "
+                         f"docs/model.md §3.1): "
                          f"**{ok} of {len(near)} ({100 * ok / len(near):.1f} %)**.")
     if empty:
         lines.append("- Vehicle-free scenes of those seeds, false detections: " + ", ".join(
@@ -770,8 +770,8 @@ def evaluate(out_dir, *, quick=False, seeds=None, data_dir=None, verilator=True)
 
     Returns a dictionary of the headline figures (for tests and callers).
     """
-    # The paper's rule is the base of every table; the half-pixel rule (half_config), the
-    # default, stands beside it.
+    # The paper's rule is the base of every table; the half-pixel rule (half_config) and the
+    # robust preset (robust_config), the default, stand beside it.
     config = StereoConfig.preset("paper")
     # Read first: a bad file in the data folder fails the command before the sweep, not after.
     data_dir = Path(data_dir) if data_dir else None
@@ -815,9 +815,10 @@ def evaluate(out_dir, *, quick=False, seeds=None, data_dir=None, verilator=True)
         f"({'a small subset, as CI runs it' if quick else 'the full sweep'}); every figure "
         "below is computed in that run. The tables are of the paper's rule (`--preset paper`: "
         "256 × 256, Dmax 96, whole-pixel disparities, threshold 12, B = 0.30 m, f = 640 px, "
-        "Z = 192 m / d); the default, half-pixel disparities (`--preset half`), stands beside "
-        "it where named, chosen by the first two lines of the summary. The sweeps use the "
-        "numpy model, bit-exact with the gateware.",
+        "Z = 192 m / d); half-pixel disparities (`--preset half`) and the default, the robust "
+        "preset (`--preset robust`: half pixels and the geometry check of the peak), stand "
+        "beside it where named, the default chosen by the summary's lines on them. The sweeps "
+        "use the numpy model, bit-exact with the gateware.",
         "",
         "## Summary",
         "",

@@ -33,12 +33,13 @@ def tsukuba():
 
 @pytest.fixture
 def small_config():
-    return StereoConfig(width=32, height=24, max_disparity=8)
+    return SMALL
 
 
 #: The small frame the Amaranth-simulator tests use (32 × 24, Dmax 8: the simulator runs about
-#: ten thousand cycles a second).
-SMALL = StereoConfig(width=32, height=24, max_disparity=8)
+#: ten thousand cycles a second), with the half preset's rules (the defaults' matching; their
+#: geometry check, for 256-row road scenes, is tested on frames of its own).
+SMALL = StereoConfig.preset("half", width=32, height=24, max_disparity=8)
 #: The same with the paper's rule (whole pixels, ``StereoConfig.preset("paper")``).
 SMALL_PAPER = StereoConfig.preset("paper", width=32, height=24, max_disparity=8)
 

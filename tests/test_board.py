@@ -16,8 +16,10 @@ from trinocular.sim.model import run_model
 
 from test_cli import FLOW_TIMEOUT, assert_one_line_error, trinocular
 
-# Small enough for the Amaranth simulator, with a lead vehicle the model finds (d = 3).
-BOARD = StereoConfig(width=48, height=32, max_disparity=8, focal_px=150.0)
+# Small enough for the Amaranth simulator, with a lead vehicle the model finds (d = 3): the half
+# preset (the defaults' geometry check, whose post filter tests of its own cover, needs a frame
+# tall enough for a vehicle's foot and head rows).
+BOARD = StereoConfig.preset("half", width=48, height=32, max_disparity=8, focal_px=150.0)
 DISTANCE_M = 15.0
 CONSTRAINTS = Path(__file__).resolve().parents[1] / "constraints"
 
@@ -113,9 +115,9 @@ def test_pin_assignment_file_is_what_the_build_writes():
 @pytest.mark.slow
 def test_build_writes_a_bitstream_that_should_print_the_models_line(tmp_path):
     out = tmp_path / "build"
-    proc = trinocular("build", "--board", "ulx3s", "--width", "48", "--height", "32",
-                      "--max-disparity", "8", "--focal-px", "150", "--distance", "15",
-                      "--out", out, timeout=FLOW_TIMEOUT)
+    proc = trinocular("build", "--board", "ulx3s", "--preset", "half", "--width", "48",
+                      "--height", "32", "--max-disparity", "8", "--focal-px", "150",
+                      "--distance", "15", "--out", out, timeout=FLOW_TIMEOUT)
     assert proc.returncode == 0, proc.stderr[-3000:]
     bitstream = out / "trinocular_ulx3s.bit"
     assert bitstream.stat().st_size > 100_000            # an LFE5U-85F image, compressed

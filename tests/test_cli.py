@@ -10,7 +10,8 @@ import cv2
 import numpy as np
 import pytest
 
-from trinocular.sim.result import MAP_DTYPES
+from trinocular.hdl.config import StereoConfig
+from trinocular.sim.result import map_dtypes
 
 # Small frames keep every command quick; Dmax 8 fits 32-pixel-wide images.
 SMALL = ["--max-disparity", "8"]
@@ -100,8 +101,8 @@ def test_run_writes_every_map_and_the_result(triplet, tmp_path):
                 "multi_pixels", "backend", "config"):
         assert key in written
     assert written["backend"] == "verilator" and written["config"]["max_disparity"] == 12
-    assert written["preset"] == "half"                       # the defaults' preset
-    for name, dtype in MAP_DTYPES.items():
+    assert written["preset"] == "robust"                     # the defaults' preset
+    for name, dtype in map_dtypes(StereoConfig()).items():   # the geometry check's maps too
         array = np.load(tmp_path / f"{name}.npy")
         assert array.dtype == dtype, name
     disparity = np.load(tmp_path / "disparity.npy")

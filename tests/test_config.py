@@ -5,7 +5,7 @@ import re
 
 import pytest
 
-from trinocular.hdl.config import PRESETS, StereoConfig
+from trinocular.hdl.config import DEFAULT_PRESET, PRESETS, StereoConfig
 
 
 def test_defaults_are_the_papers_system_with_half_pixel_disparities():
@@ -101,10 +101,13 @@ def test_half_disparities_count_in_steps():
 
 
 def test_presets():
-    # The defaults are the half preset; the paper preset differs in the rule and threshold only.
-    assert StereoConfig.preset("half") == StereoConfig()
+    # The defaults are the robust preset; the half preset is it without the geometry check, the
+    # paper preset differs from that in the rule and threshold only.
+    assert StereoConfig.preset(DEFAULT_PRESET) == StereoConfig() and DEFAULT_PRESET == "robust"
+    assert StereoConfig.preset("half") == StereoConfig(min_object_height_m=None)
     paper = StereoConfig.preset("paper")
-    assert paper == StereoConfig(half_disparities=False, histogram_threshold=12)
+    assert paper == StereoConfig(half_disparities=False, histogram_threshold=12,
+                                 min_object_height_m=None)
     assert StereoConfig.preset("paper", width=64, max_disparity=12).steps_per_pixel == 1
     half = StereoConfig.preset("half", width=64, max_disparity=12)
     assert half.half_disparities and half.histogram_threshold == 20 and half.width == 64
@@ -115,9 +118,9 @@ def test_presets():
     for name in PRESETS:
         assert StereoConfig.preset(name, width=64, max_disparity=12).preset_name == name
     assert StereoConfig(histogram_threshold=7).preset_name is None
-    assert robust.geometry_check and not StereoConfig().geometry_check
+    assert robust.geometry_check and not StereoConfig.preset("half").geometry_check
     # A preset states every field it sets, so that a flag beside it overrides only that one.
     assert StereoConfig.preset("paper", min_object_height_m=0.5).geometry_check
     with pytest.raises(ValueError,
-                       match="^preset must be one of half, paper, robust, not 'fast'$"):
+                       match="^preset must be one of robust, half, paper, not 'fast'$"):
         StereoConfig.preset("fast")

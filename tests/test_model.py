@@ -16,8 +16,9 @@ from trinocular.hdl.tables import (
     sobel_table,
 )
 from trinocular.sim import model
+from trinocular.sim.result import SUPPORT_MAPS
 
-CFG = StereoConfig(width=32, height=24, max_disparity=8, gradient_threshold=6)
+CFG = StereoConfig.preset("half", width=32, height=24, max_disparity=8, gradient_threshold=6)
 
 
 def word(table, left7, right7):
@@ -434,6 +435,9 @@ def test_run_model_names_every_map(tsukuba):
     names |= {f"{s}_{c}_{p}" for s in ("edges", "segments") for c in model.CAMERAS
               for p in ("pos", "neg")}
     names |= {"disparity", "multi", "histogram", "windowed_histogram"}
-    assert set(result.maps) == names
+    # The defaults' geometry check adds each bin's foot and head pixels; without it, none.
+    assert set(result.maps) == names | set(SUPPORT_MAPS)
+    plain = model.run_model(config.replace(min_object_height_m=None), left, center, right)
+    assert set(plain.maps) == names
     assert result.maps["disparity"].dtype == np.int16
     assert result.maps["histogram"].sum() == (result.maps["disparity"] >= 0).sum()

@@ -19,7 +19,7 @@ from trinocular.hdl.tables import (
     sobel_table,
 )
 
-SMALL = StereoConfig(width=32, height=24, max_disparity=8)          # half pixels: steps 0 … 16
+SMALL = StereoConfig.preset("half", width=32, height=24, max_disparity=8)  # steps 0 … 16
 PAPER = SMALL.replace(half_disparities=False)                        # whole pixels: steps 0 … 8
 #: The small frame with the geometry check: B 0.3 m, camera 1.2 m, so d / B = 10/3 · d rows per
 #: metre, cy = 11.5 and the road row 11.5 + 4·d (in the frame up to d = 2.875 px, step 5).

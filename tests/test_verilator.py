@@ -20,7 +20,7 @@ from conftest import SMALL, tsukuba_triplet
 from test_cli import assert_one_line_error, trinocular
 from test_tracker import model_outputs, random_inputs
 
-FULL = StereoConfig()                       # the defaults: half-pixel disparities
+FULL = StereoConfig()                       # the defaults: the robust preset
 PAPER = StereoConfig.preset("paper")       # whole pixels
 
 
@@ -91,7 +91,7 @@ def test_full_frame_of_the_robust_preset_on_a_cluttered_road_equals_the_model():
     assert set(SUPPORT_MAPS) <= result.maps.keys()
     assert result.maps["histogram_feet"].any() and result.maps["histogram_heads"].any()
     assert result.found and abs(result.nearest_disparity - 6.4) <= 1
-    half = api.run(FULL, *images, backend="numpy")
+    half = api.run(StereoConfig.preset("half"), *images, backend="numpy")
     assert half.found and half.nearest_disparity > 10          # a phantom, nearer
 
 
