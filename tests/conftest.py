@@ -10,6 +10,10 @@ import pytest
 from trinocular.hdl.config import StereoConfig
 from trinocular.sim import tsukuba as tsukuba_set
 
+# helpers.py (checks the test modules share) is imported, not collected: have pytest rewrite its
+# asserts too, so that a failing check shows its values as in a test module.
+pytest.register_assert_rewrite("helpers")
+
 #: The Tsukuba set (Scharstein & Szeliski, IJCV 47(1/2/3):7–42, 2002; University of Tsukuba
 #: multiview database), from the package or $TRINOCULAR_DATA/tsukuba.
 TSUKUBA = tsukuba_set.default_folder()

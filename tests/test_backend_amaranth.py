@@ -12,7 +12,7 @@ from trinocular.sim import api
 from trinocular.sim.result import MAP_DTYPES
 
 from conftest import SMALL
-from test_cli import assert_one_line_error, trinocular
+from helpers import assert_one_line_error, trinocular
 
 FEATURE_MAPS = [name for name in MAP_DTYPES if name.split("_")[0] in ("gradient", "edges",
                                                                        "segments")]

@@ -14,7 +14,7 @@ from trinocular.sim.board import result_line, run_board, stored_triplet
 from trinocular.sim.build import pin_constraints
 from trinocular.sim.model import run_model
 
-from test_cli import FLOW_TIMEOUT, assert_one_line_error, trinocular
+from helpers import FLOW_TIMEOUT, assert_one_line_error, trinocular
 
 # Small enough for the Amaranth simulator, with a lead vehicle the model finds (d = 3): the half
 # preset (the defaults' geometry check, whose post filter tests of its own cover, needs a frame

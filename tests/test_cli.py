@@ -1,10 +1,6 @@
 """The `trinocular` command as a user runs it: the installed console script, in a subprocess."""
 
 import json
-import shutil
-import subprocess
-import sys
-from pathlib import Path
 
 import cv2
 import numpy as np
@@ -13,33 +9,10 @@ import pytest
 from trinocular.hdl.config import StereoConfig
 from trinocular.sim.result import map_dtypes
 
+from helpers import assert_one_line_error, trinocular
+
 # Small frames keep every command quick; Dmax 8 fits 32-pixel-wide images.
 SMALL = ["--max-disparity", "8"]
-#: Seconds a synthesis or bitstream build may take in a test: on a new machine the yowasp tools
-#: first compile themselves, up to a minute each, while the other worker runs tests too.
-FLOW_TIMEOUT = 1200
-
-
-def trinocular_exe():
-    beside = Path(sys.executable).with_name("trinocular")
-    return str(beside) if beside.exists() else shutil.which("trinocular")
-
-
-def trinocular(*args, cwd=None, timeout=300):
-    """Run the installed command; ``timeout`` seconds is a hang, not a slow machine (the FPGA
-    flows take a longer one: on a new machine the yowasp tools compile themselves first)."""
-    return subprocess.run([trinocular_exe(), *map(str, args)], capture_output=True, text=True,
-                          cwd=cwd, timeout=timeout)
-
-
-def assert_one_line_error(proc, *fragments):
-    assert proc.returncode == 2, proc.stderr
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1, proc.stderr
-    assert "Traceback" not in proc.stderr
-    for fragment in fragments:
-        assert fragment in lines[0], lines[0]
-    return lines[0]
 
 
 @pytest.fixture(scope="module")

@@ -20,6 +20,7 @@ from trinocular.sim import cli
 from trinocular.sim.result import InputError, staged_folder
 
 from conftest import TSUKUBA
+from helpers import assert_fails, call
 
 # Every command with arguments that would be valid, and the output it would write (a folder,
 # or for verilog a file). The 256 × 256 default configuration is fine: nothing runs far.
@@ -34,32 +35,6 @@ COMMANDS = {
     "verilog": lambda images, out: ["verilog", "-o", out],
 }
 CONFIGURED = [name for name in COMMANDS if name != "evaluate"]
-
-
-def call(capsys, *args):
-    """Run ``trinocular ARGS`` in this process; (exit status, stdout, stderr)."""
-    try:
-        status = cli.main([str(arg) for arg in args])
-    except SystemExit as exc:       # argparse's own errors
-        status = exc.code
-    out, err = capsys.readouterr()
-    return status, out, err
-
-
-def assert_fails(capsys, args, *fragments, prog=None, progress=False):
-    """``trinocular ARGS`` ends with exit status 2 and one line on stderr holding
-    ``fragments`` (after progress lines, if ``progress``); returns that line."""
-    status, _, err = call(capsys, *args)
-    assert "Traceback" not in err
-    assert status == 2, err
-    lines = err.strip().splitlines()
-    if progress:
-        lines = lines[-1:]
-    assert len(lines) == 1, err
-    assert lines[0].startswith(f"{prog or f'trinocular {args[0]}'}: error: "), lines[0]
-    for fragment in fragments:
-        assert fragment in lines[0], lines[0]
-    return lines[0]
 
 
 @pytest.fixture(scope="module")

@@ -18,8 +18,14 @@ from trinocular.sim.export import ports_of
 from trinocular.sim.synth import frame_period_cycles
 
 from conftest import SMALL
-from test_core import WIDE, assert_frame_equals_model, random_triplets
-from test_faults import SLOT, assert_good_or_flagged, camera_streams
+from helpers import (
+    SLOT,
+    WIDE,
+    assert_frame_equals_model,
+    assert_good_or_flagged,
+    camera_streams,
+    random_triplets,
+)
 
 
 @pytest.fixture

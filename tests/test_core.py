@@ -7,30 +7,12 @@ from trinocular.hdl.config import StereoConfig
 from trinocular.hdl.core import StereoCore
 from trinocular.sim import model
 from trinocular.sim.drive import run_core
-from trinocular.sim.result import SUPPORT_MAPS
 from trinocular.sim.synth import frame_period_cycles
 
 from conftest import SMALL, SMALL_PAPER
+from helpers import WIDE, assert_frame_equals_model, random_triplets
 
-WIDE = StereoConfig(width=64, height=32, max_disparity=12)
 WIDE_PAPER = StereoConfig.preset("paper", width=64, height=32, max_disparity=12)
-
-
-def assert_frame_equals_model(config, frame, triplet):
-    ref = model.run_model(config, *triplet)
-    support = SUPPORT_MAPS if config.geometry_check else ()
-    for name in ("disparity", "multi", "histogram", *support):
-        np.testing.assert_array_equal(frame[name], ref.maps[name], err_msg=name)
-    assert frame["result"] == {"nearest_disparity": ref.peak.disparity, "found": ref.peak.found,
-                               "peak_count": ref.peak.peak_count,
-                               "distance_cm": ref.distance_cm}
-    for camera, features in frame.get("features", {}).items():
-        np.testing.assert_array_equal(features["gradient"], ref.maps[f"gradient_{camera}"])
-        for stage in ("edges", "segments"):
-            for k, polarity in enumerate(("pos", "neg")):
-                np.testing.assert_array_equal(features[stage][k],
-                                              ref.maps[f"{stage}_{camera}_{polarity}"])
-    return ref
 
 
 @pytest.fixture(scope="module")
@@ -113,12 +95,6 @@ def test_free_running_cameras_drop_frames_but_never_mix_them(small_images):
     assert 1 in numbers and len(numbers) < len(triplets)
     for frame in frames:
         assert_frame_equals_model(SMALL, frame, triplets[frame["frame"] - 1])
-
-
-def random_triplets(config, count, seed):
-    rng = np.random.default_rng(seed)
-    return [tuple(rng.integers(0, 256, (config.height, config.width), dtype=np.uint8)
-                  for _ in range(3)) for _ in range(count)]
 
 
 def test_overlapping_frames_take_every_frame_of_free_running_cameras():

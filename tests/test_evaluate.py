@@ -9,7 +9,7 @@ from trinocular.sim import evaluate
 from trinocular.sim.scene import SceneSpec
 
 from conftest import TSUKUBA
-from test_cli import assert_one_line_error, trinocular
+from helpers import assert_one_line_error, trinocular
 
 CONFIG = StereoConfig()
 

@@ -10,35 +10,20 @@ import numpy as np
 import pytest
 
 from trinocular.hdl.core import CAMERAS
-from trinocular.hdl.raster import input_layout
-from trinocular.sim.drive import raster, run_core
+from trinocular.sim.drive import run_core
 from trinocular.sim.synth import frame_period_cycles
 
 from conftest import SMALL
-from test_core import assert_frame_equals_model
+from helpers import (
+    SLOT,
+    assert_frame_equals_model,
+    assert_good_or_flagged,
+    camera_streams,
+    elements,
+)
 
 OVERLAP = SMALL.replace(overlap_frames=True)
 PIXELS = SMALL.width * SMALL.height
-#: Cycles per camera frame: the core's period and some blanking, so it can take every frame.
-SLOT = frame_period_cycles(SMALL) + 300
-ZERO_RESULT = {"nearest_disparity": 0, "found": False, "peak_count": 0, "distance_cm": 0}
-
-
-def elements(image):
-    return raster(image, input_layout(8))
-
-
-def camera_streams(triplets, edit=None):
-    """Every camera's frames as raw payload lists; ``edit(slot, camera, elements)`` may
-    return a changed list (a fault) for some of them."""
-    streams = {camera: [] for camera in CAMERAS}
-    for n, triplet in enumerate(triplets):
-        for camera, image in zip(CAMERAS, triplet):
-            sent = elements(image)
-            if edit is not None:
-                sent = edit(n, camera, sent)
-            streams[camera].append(sent)
-    return streams
 
 
 def run(config, triplets, edit=None, **kwargs):
@@ -46,18 +31,6 @@ def run(config, triplets, edit=None, **kwargs):
     frames = run_core(config, [], streams=camera_streams(triplets, edit), slot_cycles=SLOT,
                       events=events, max_cycles=(len(triplets) + 2) * SLOT, **kwargs)
     return frames, [name for _, name in events]
-
-
-def assert_good_or_flagged(config, frames, triplets, bad):
-    """Frames numbered in ``bad`` are flagged with a zero result; every other one equals the
-    model of the images of its slot."""
-    for frame in frames:
-        if frame["frame"] in bad:
-            assert frame["fault"], frame["frame"]
-            assert frame["result"] == ZERO_RESULT
-        else:
-            assert not frame["fault"], frame["frame"]
-            assert_frame_equals_model(config, frame, triplets[frame["frame"] - 1])
 
 
 @pytest.fixture(scope="module")

@@ -9,23 +9,9 @@ from trinocular.sim import model
 from trinocular.sim.drive import feature_frame, raster, run_feature_extractors, simulate
 
 from conftest import SMALL
+from helpers import assert_same_as_model
 
 CAMERAS = ("left", "center", "right")
-
-
-def assert_same_as_model(maps, images, config=SMALL):
-    """Every map of every camera and frame equal to the model's, bit for bit."""
-    for camera, frames in images.items():
-        for frame, (got, image) in enumerate(zip(maps[camera], frames)):
-            ref = model.features(image, config)
-            where = f"{camera} frame {frame}"
-            np.testing.assert_array_equal(got["gradient"], ref["gradient"], err_msg=where)
-            for stage in ("edges", "segments"):
-                for k, polarity in enumerate(("pos", "neg")):
-                    np.testing.assert_array_equal(got[stage][k], ref[f"{stage}_{polarity}"],
-                                                  err_msg=f"{where} {stage} {polarity}")
-            for stage, firsts in got["firsts"].items():
-                assert firsts[0] == 1 and sum(firsts) == 1, f"{where} {stage}: first flags"
 
 
 @pytest.mark.parametrize("kind", ["random", "road", "tsukuba"])

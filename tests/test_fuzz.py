@@ -30,10 +30,8 @@ from trinocular.sim.drive import (
     run_window_unit,
 )
 
-from test_core import assert_frame_equals_model
-from test_feature_extractor import assert_same_as_model
-from test_matcher import CAMERAS, assert_matches
-from test_post_filter import check as check_post_filter
+from helpers import CAMERAS, assert_frame_equals_model, assert_matches, assert_same_as_model
+from helpers import check as check_post_filter
 
 #: A multiplier on every test's example count (``TRINOCULAR_FUZZ=10`` for a long search).
 SCALE = int(os.environ.get("TRINOCULAR_FUZZ", "1"))

@@ -9,8 +9,8 @@ from trinocular.sim import model
 from trinocular.sim.drive import run_matcher
 
 from conftest import SMALL, SMALL_PAPER
+from helpers import CAMERAS, assert_matches
 
-CAMERAS = ("left", "center", "right")
 WIDE = StereoConfig(width=64, height=32, max_disparity=12)
 
 
@@ -27,14 +27,6 @@ def image_frame(triplet, config=SMALL):
         f = model.features(image, config)
         frame[camera] = (f["segments_pos"], f["segments_neg"])
     return frame
-
-
-def assert_matches(config, frames, taken):
-    for number, disparity, multi in taken:
-        frame = frames[number - 1]
-        ref_d, ref_m = model.match(frame["right"], frame["center"], frame["left"], config)
-        np.testing.assert_array_equal(disparity, ref_d, err_msg=f"frame {number} D")
-        np.testing.assert_array_equal(multi, ref_m, err_msg=f"frame {number} M")
 
 
 @pytest.mark.parametrize("config", [

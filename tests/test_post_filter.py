@@ -4,22 +4,15 @@ import numpy as np
 import pytest
 
 from trinocular.hdl.post_filter import PostFilter
-from trinocular.hdl.tables import SUPPORT_MAX, distance_table, head_row_table, road_row_table
+from trinocular.hdl.tables import SUPPORT_MAX, head_row_table, road_row_table
 from trinocular.sim import model
 from trinocular.sim.drive import run_post_filter
 
 from conftest import SMALL, SMALL_PAPER
+from helpers import check
 
 #: Bins of whole pixels (the paper's rule), so that a bin is the disparity it counts.
 UNGATED = SMALL_PAPER.replace(lane_half_width_m=None)
-
-
-def expected(config, d_map):
-    support = {}
-    hist, _, peak = model.post_filter(d_map, config, support)
-    cm = int(distance_table(config)[peak.disparity]) if peak.found else 0
-    return {"nearest_disparity": peak.disparity, "found": peak.found,
-            "peak_count": peak.peak_count, "distance_cm": cm}, hist, support
 
 
 def with_histogram(counts, config=UNGATED, seed=0):
@@ -29,21 +22,6 @@ def with_histogram(counts, config=UNGATED, seed=0):
     values = np.repeat(np.arange(len(counts)), counts)
     flat[rng.choice(flat.size, size=values.size, replace=False)] = values
     return flat.reshape(config.height, config.width)
-
-
-def check(config, d_maps):
-    runs = run_post_filter(config, d_maps)
-    assert len(runs) == len(d_maps)
-    dut = PostFilter(config)
-    for d_map, (result, hist, cycles, support) in zip(d_maps, runs):
-        want, want_hist, want_support = expected(config, d_map)
-        assert result == want
-        np.testing.assert_array_equal(hist, want_hist)
-        assert support.keys() == want_support.keys()
-        for name, values in want_support.items():
-            np.testing.assert_array_equal(support[name], values, err_msg=name)
-        assert cycles <= dut.max_cycles_to_done
-    return [r for r, _, _, _ in runs]
 
 
 @pytest.mark.parametrize("config", [

@@ -12,7 +12,7 @@ import pytest
 from trinocular.sim.sequence import Motion, read_sequence
 from trinocular.sim.track import CSV_COLUMNS
 
-from test_cli_errors import assert_fails, call
+from helpers import assert_fails, call
 
 # Small frames keep the commands quick: 128 × 128 with half the focal length sees the same.
 SMALL = ["--width", "128", "--height", "128", "--max-disparity", "40", "--focal-px", "320"]

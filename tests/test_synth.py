@@ -10,7 +10,7 @@ from trinocular.sim.result import InputError
 from trinocular.sim.synth import abc9_died, cycles_per_frame, frame_period_cycles
 from trinocular.sim.tools import StepFailed, prepare_tool, run_step
 
-from test_cli import FLOW_TIMEOUT, assert_one_line_error, trinocular
+from helpers import FLOW_TIMEOUT, assert_one_line_error, trinocular
 
 SMALL_FLAGS = ["--width", "32", "--height", "24", "--max-disparity", "8"]
 FIELDS = ("unit", "device", "target_mhz", "fmax_mhz", "meets_timing", "lut_mapper", "lut4",

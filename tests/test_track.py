@@ -12,7 +12,7 @@ from trinocular.sim.sequence import Motion, render_sequence
 from trinocular.sim.track import Tracker, TrackerParams, follow, track
 
 from conftest import SMALL as CORE
-from test_faults import SLOT, camera_streams
+from helpers import SLOT, camera_streams
 
 CONFIG = StereoConfig()
 SCALE = CONFIG.distance_scale_m         # 192 m·px

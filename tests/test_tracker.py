@@ -2,14 +2,12 @@
 (`trinocular.sim.track.FixedTracker`) on every output of every frame, its tables, its rules and
 its accuracy on rendered sequences."""
 
-import functools
 import math
 
 import numpy as np
 import pytest
 
 from trinocular.hdl.config import StereoConfig
-from trinocular.hdl.tables import distance_table
 from trinocular.hdl.tracker import (
     HITS_MAX,
     GapTracker,
@@ -22,49 +20,7 @@ from trinocular.sim.drive import run_tracker
 from trinocular.sim.sequence import Motion, render_sequence
 from trinocular.sim.track import FixedTracker, track_fixed
 
-#: Whole-pixel disparities (the paper's rule), so that the tables are indexed by pixels; the
-#: half-pixel defaults are compared with them below.
-CONFIG = StereoConfig.preset("paper")
-DISTANCE = distance_table(CONFIG)
-
-
-def frame(d, fault=False, elapsed=1, table=DISTANCE):
-    """A frame's result as the unit takes it: ``d`` None for nothing found; ``table`` the
-    configuration's distance table."""
-    return {"found": int(d is not None), "fault": int(fault), "disparity": d or 0,
-            "distance_cm": int(table[d or 0]) if not fault else 0, "elapsed": elapsed}
-
-
-def model_outputs(config, params, inputs):
-    tracker = FixedTracker(config, params)
-    return [tracker.update(**item)[0] for item in inputs]
-
-
-def random_inputs(rng, count, config=CONFIG):
-    """A lead vehicle that wanders in disparity (steps of ``config``), with noise, stray peaks,
-    faults, frames with nothing, frames not reported (``elapsed`` > 1), jumps to another vehicle
-    and long losses."""
-    max_disparity = config.max_step
-    take = functools.partial(frame, table=distance_table(config))
-    inputs, d = [], 8.0
-    while len(inputs) < count:
-        d = min(max(d + rng.normal(0, 0.4), 1.0), max_disparity)
-        event = rng.random()
-        if event < 0.05:
-            d = float(rng.integers(1, max_disparity + 1))           # another vehicle
-        if event < 0.10:
-            inputs.append(take(int(rng.integers(1, max_disparity + 1))))   # a stray peak
-        elif event < 0.15:
-            inputs.append(take(None))
-        elif event < 0.19:
-            inputs.append(take(int(round(d)), fault=True))
-        elif event < 0.22:
-            inputs.extend(take(None) for _ in range(int(rng.integers(3, 18))))
-        else:
-            elapsed = int(rng.choice([1, 1, 1, 1, 2, 3, 15])) if event > 0.9 else 1
-            noisy = int(min(max(round(d + rng.normal(0, 0.3)), 1), max_disparity))
-            inputs.append(take(noisy, elapsed=elapsed))
-    return inputs[:count]
+from helpers import CONFIG, frame, model_outputs, random_inputs
 
 
 @pytest.mark.parametrize("params, seed", [

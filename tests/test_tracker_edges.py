@@ -20,7 +20,7 @@ from trinocular.sim.result import StereoResult
 from trinocular.sim.sequence import Motion, read_sequence, write_sequence
 from trinocular.sim.track import FixedTracker, follow
 
-from test_cli_errors import assert_fails, call
+from helpers import assert_fails, call
 
 CONFIG = StereoConfig()
 CAMERAS = ("left", "center", "right")

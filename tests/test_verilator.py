@@ -17,8 +17,7 @@ from trinocular.sim.result import SUPPORT_MAPS, map_dtypes
 from trinocular.sim.scene import SceneSpec, render_scene
 
 from conftest import SMALL, tsukuba_triplet
-from test_cli import assert_one_line_error, trinocular
-from test_tracker import model_outputs, random_inputs
+from helpers import assert_one_line_error, model_outputs, random_inputs, trinocular
 
 FULL = StereoConfig()                       # the defaults: the robust preset
 PAPER = StereoConfig.preset("paper")       # whole pixels
@@ -219,7 +218,7 @@ def test_track_through_the_verilog_equals_the_model(full_build, tmp_path, capsys
     # track.csv as the numpy model's (whole frames: no fault).
     import csv
 
-    from test_cli_errors import call
+    from helpers import call
     sequence = tmp_path / "approach"
     status, _, err = call(capsys, "scene", "--sequence", "approach", "--frames", "4",
                           "--distance", "25", "--closing-speed", "10", "--out", sequence)
