@@ -23,8 +23,8 @@ filter on a sub-pixel disparity, the centroid of the histogram over the peak's n
 
 ``--preset`` picks the core's configuration: ``half`` (half-pixel disparities, as the defaults
 match, docs/model.md §2.1: the Kalman filter takes the peaks in pixels, the fixed-point filter
-the core's steps; the sequences are clean roads, where the defaults' geometry check changes no
-figure of the evaluation) or ``paper`` (whole pixels).
+the core's steps; the defaults add the geometry check of the peak, which this script does not
+measure) or ``paper`` (whole pixels).
 """
 
 import argparse
