@@ -338,8 +338,7 @@ class PostFilter(wiring.Component):
                     m.d.sync += total.eq(now)
                     return now
 
-                hw = Signal(count_shape)
-                m.d.comb += hw.eq(window_sum(running_sum, "count"))
+                hw = window_sum(running_sum, "count")
                 here = Signal(key)           # key(d1): (0, 0) outside 0 … Dmax
                 with m.If(key_ok):
                     m.d.comb += [here.hw.eq(hw), here.h.eq(scan_key.data.count)]
