@@ -6,6 +6,7 @@ from amaranth.lib.wiring import In, Out
 
 from .config import require_config
 from .feature_extractor import FeatureExtractor
+from .feature_extractor import timing as extractor_timing
 from .matcher import CAMERA_FLAGS, FRAME_BITS, Matcher, group_schedule, match_layout
 from .post_filter import PostFilter, histogram_layout, result_layout
 from .raster import input_layout, raster_signature
@@ -32,11 +33,10 @@ def latest_layout(config):
 
 def map_cycles_per_frame(config):
     """:attr:`StereoCore.map_cycles_per_frame` of ``config``."""
-    extractor = FeatureExtractor(config)         # its latency and pipeline, from its units
+    latency, pipeline_cycles = extractor_timing(config)   # from its units
     group = config.lanes * config.width
     arrivals = [g * group for g in range(config.height // config.lanes)]
-    return (group + extractor.latency + extractor.pipeline_cycles + 4 +
-            group_schedule(config, arrivals))
+    return group + latency + pipeline_cycles + 4 + group_schedule(config, arrivals)
 
 
 class StereoCore(wiring.Component):

@@ -4,6 +4,7 @@ from amaranth.hdl import Cat, Module, Mux, Signal, signed
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
+from . import gradient, segment_filter, thinning
 from .config import require_config
 from .gradient import Gradient
 from .raster import EDGE_LAYOUT, input_layout, raster_signature
@@ -11,7 +12,15 @@ from .segment_filter import SegmentFilter
 from .tables import GRADIENT_BITS, gradient_table
 from .thinning import Thinning
 
-__all__ = ["FeatureExtractor"]
+__all__ = ["FeatureExtractor", "timing"]
+
+
+def timing(config):
+    """``(latency, pipeline_cycles)`` of a :class:`FeatureExtractor` of ``config``: the sums of
+    its three units' (``gradient.timing``, ``thinning.timing``, ``segment_filter.timing``),
+    without building one."""
+    units = [unit.timing(config.width) for unit in (gradient, thinning, segment_filter)]
+    return sum(u[0] for u in units), sum(u[1] for u in units)
 
 
 class FeatureExtractor(wiring.Component):
@@ -90,13 +99,12 @@ class FeatureExtractor(wiring.Component):
     @property
     def latency(self):
         """Pixels between a pixel's input and its segment bits' output."""
-        return self._gradient.latency + self._thinning.latency + self._segments.latency
+        return timing(self._config)[0]
 
     @property
     def pipeline_cycles(self):
         """Clock cycles the units' registers add on top of :attr:`latency`."""
-        return sum(unit.pipeline_cycles
-                   for unit in (self._gradient, self._thinning, self._segments))
+        return timing(self._config)[1]
 
     def elaborate(self, platform):
         m = Module()

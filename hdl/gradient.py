@@ -9,11 +9,18 @@ from .line_buffer import LineBuffer
 from .raster import RasterTracker, check_size, input_layout, output_layout, raster_signature
 from .tables import ADDRESS_BITS, GRADIENT_BITS, GRADIENT_MAX, PROM_DEPTH, SUM_BITS
 
-__all__ = ["Gradient"]
+__all__ = ["Gradient", "timing"]
 
 #: Registers between an element's input and its output: the PROM address, the PROM's read
 #: register and the output register.
 PIPELINE_CYCLES = 3
+
+
+def timing(width):
+    """``(latency, pipeline_cycles)`` of a :class:`Gradient` for frames ``width`` wide:
+    ``width + 2`` elements and :data:`PIPELINE_CYCLES` (what its properties report, without an
+    instance: the core's cycle formulas read it)."""
+    return width + 2, PIPELINE_CYCLES
 
 
 class Gradient(wiring.Component):
@@ -73,12 +80,12 @@ class Gradient(wiring.Component):
     @property
     def latency(self):
         """Elements between a pixel's input and its gradient's output."""
-        return self._width + 2
+        return timing(self._width)[0]
 
     @property
     def pipeline_cycles(self):
         """Clock cycles from an element's input to the output it steps out."""
-        return PIPELINE_CYCLES
+        return timing(self._width)[1]
 
     def elaborate(self, platform):
         m = Module()

@@ -14,7 +14,7 @@ from .raster import (
     raster_signature,
 )
 
-__all__ = ["SegmentFilter"]
+__all__ = ["SegmentFilter", "timing"]
 
 _OFFSETS = (-2, -1, 0, 1, 2)
 
@@ -29,6 +29,13 @@ def _at_least(k, up, down):
         3: (up2 & down1) | (up1 & down2),
         4: up2 & down2,
     }[k]
+
+
+def timing(width):
+    """``(latency, pipeline_cycles)`` of a :class:`SegmentFilter` for frames ``width`` wide:
+    ``2 · width + 3`` elements and the output register (what its properties report, without an
+    instance)."""
+    return 2 * width + 3, 1
 
 
 class SegmentFilter(wiring.Component):
@@ -89,13 +96,13 @@ class SegmentFilter(wiring.Component):
     @property
     def latency(self):
         """Elements between an edge pixel's input and its filtered output."""
-        return 2 * self._width + 3
+        return timing(self._width)[0]
 
     @property
     def pipeline_cycles(self):
         """Clock cycles from an element's input to the output it steps out (the output
         register)."""
-        return 1
+        return timing(self._width)[1]
 
     def elaborate(self, platform):
         m = Module()

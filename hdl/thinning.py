@@ -14,7 +14,13 @@ from .raster import (
 )
 from .tables import GRADIENT_BITS
 
-__all__ = ["Thinning"]
+__all__ = ["Thinning", "timing"]
+
+
+def timing(width):
+    """``(latency, pipeline_cycles)`` of a :class:`Thinning` (any ``width``): one element and
+    the output register (what its properties report, without an instance)."""
+    return 1, 1
 
 
 class Thinning(wiring.Component):
@@ -63,13 +69,13 @@ class Thinning(wiring.Component):
     @property
     def latency(self):
         """Elements between a gradient's input and its edge bits' output."""
-        return 1
+        return timing(self._width)[0]
 
     @property
     def pipeline_cycles(self):
         """Clock cycles from an element's input to the output it steps out (the output
         register)."""
-        return 1
+        return timing(self._width)[1]
 
     def elaborate(self, platform):
         m = Module()
