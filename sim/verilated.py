@@ -8,10 +8,10 @@ patterns as the Python testbenches and writes every output to a file, decoded he
 same layouts. The gap tracker (:class:`~trinocular.hdl.tracker.GapTracker`), which sits after
 the core, has a harness of its own (``harness/tracker_harness.cpp``, :func:`run_tracker`).
 
-Builds are cached in ``$TRINOCULAR_CACHE`` (default ``~/.cache/trinocular``), under a hash of the
-configuration, the gateware's sources, the harness, the Verilator and Amaranth versions and the
-build flags (everything the binary depends on), so a second run of a configuration neither
-exports nor builds again.
+Builds are cached in ``$TRINOCULAR_CACHE`` (default ``$XDG_CACHE_HOME/trinocular``,
+``~/.cache/trinocular`` without it), under a hash of the configuration, the gateware's sources,
+the harness, the Verilator and Amaranth versions and the build flags (everything the binary
+depends on), so a second run of a configuration neither exports nor builds again.
 """
 
 import fcntl
@@ -106,7 +106,11 @@ def verilator_command():
 
 
 def _cache_root():
-    return Path(os.environ.get("TRINOCULAR_CACHE", Path.home() / ".cache" / "trinocular"))
+    """``$TRINOCULAR_CACHE``, else ``trinocular`` in ``$XDG_CACHE_HOME`` (``~/.cache``)."""
+    if os.environ.get("TRINOCULAR_CACHE"):
+        return Path(os.environ["TRINOCULAR_CACHE"])
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "trinocular"
 
 
 def _say(message):

@@ -252,3 +252,15 @@ def test_the_tracker_verilog_equals_the_model(params, config):
         assert got == want, k
         assert latency == GapTracker(config, params).latency
     assert any(o["closing_speed_cms"] < 0 for o in expected)
+
+
+def test_the_build_cache_follows_the_environment(monkeypatch, tmp_path):
+    # $TRINOCULAR_CACHE, else $XDG_CACHE_HOME/trinocular, else ~/.cache/trinocular.
+    monkeypatch.setenv("TRINOCULAR_CACHE", str(tmp_path / "own"))
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert verilated._cache_root() == tmp_path / "own"
+    monkeypatch.delenv("TRINOCULAR_CACHE")
+    assert verilated._cache_root() == tmp_path / "xdg" / "trinocular"
+    monkeypatch.delenv("XDG_CACHE_HOME")
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    assert verilated._cache_root() == tmp_path / "home" / ".cache" / "trinocular"
