@@ -525,6 +525,13 @@ def _span(distances):
     return ", ".join(f"{d:g}" for d in distances)
 
 
+def _within_to_60(cases):
+    """``**ok of n (x %)**``: the cases up to 60 m found within ±1 disparity of the truth."""
+    near = [c for c in cases if c.distance <= 60]
+    ok = sum(c.within_quantisation for c in near)
+    return f"**{ok} of {len(near)} ({100 * ok / len(near):.1f} %)**"
+
+
 def _summary(config, cases, tsukuba, dense=None, half=None, empty=None, robust=None):
     """Sentences computed from the results: what works, where it fails, by how much."""
     lines = []
@@ -533,24 +540,18 @@ def _summary(config, cases, tsukuba, dense=None, half=None, empty=None, robust=N
         seeds = len({c.seed for c in dense})
         lights = " and ".join(f"{i:g}" for i in sorted({c.illumination for c in dense},
                                                        reverse=True))
-        ok = sum(c.within_quantisation for c in near)
         lines.append(f"- Lead vehicle at {_span(sorted({c.distance for c in near}))} m, light "
-                     f"{lights}, {seeds} seed{'s' if seeds > 1 else ''} each: **{ok} of "
-                     f"{len(near)} ({100 * ok / len(near):.1f} %)** within ±1 disparity of the "
-                     "truth with the paper's rule (next section).")
+                     f"{lights}, {seeds} seed{'s' if seeds > 1 else ''} each: "
+                     f"{_within_to_60(dense)} within ±1 disparity of the truth with the paper's "
+                     "rule (next section).")
         if half:
-            near = [c for c in half if c.distance <= 60]
-            ok = sum(c.within_quantisation for c in near)
             lines.append(f"- The same scenes with half-pixel disparities (`--preset half`, "
                          f"docs/model.md §2.1, {_rule_defaults(half_config(config))}): "
-                         f"**{ok} of {len(near)} ({100 * ok / len(near):.1f} %)**.")
+                         f"{_within_to_60(half)}.")
         if robust:
-            near = [c for c in robust if c.distance <= 60]
-            ok = sum(c.within_quantisation for c in near)
             lines.append(f"- The same scenes with the robust preset (the default, `--preset "
                          f"robust`: half pixels and the geometry check of the peak, "
-                         f"docs/model.md §3.1): "
-                         f"**{ok} of {len(near)} ({100 * ok / len(near):.1f} %)**.")
+                         f"docs/model.md §3.1): {_within_to_60(robust)}.")
     if empty:
         lines.append("- Vehicle-free scenes of those seeds, false detections: " + ", ".join(
             f"{name} {sum(c.found for c in cases)} of {len(cases)}"
