@@ -1,17 +1,19 @@
 """The gap tracker in gateware: a fixed-point alpha-beta filter on the core's per-frame result.
 
-The unit follows the lead vehicle from frame to frame, as :class:`trinocular.sim.track.Tracker`
-does in floating point, and outputs the filtered gap in cm and the closing speed in cm/s. It
-is the steady state of that Kalman filter: for a constant-velocity model with white
-acceleration ``σa`` and a measurement error ``σz``, the Kalman gains settle to the alpha-beta
-gains of the tracking index ``λ = σa·T²/σz`` (Kalata, 1984),
+The unit follows the lead vehicle from frame to frame, as the model's
+:class:`trinocular.sim.analysis.track.Tracker` does in floating point, and outputs the filtered
+gap in cm and the closing speed in cm/s. It is the steady state of that Kalman filter: for a
+constant-velocity model with white acceleration ``σa`` and a measurement error ``σz``, the
+Kalman gains settle to the alpha-beta gains of the tracking index ``λ = σa·T²/σz`` (Kalata,
+1984),
 
     r = (4 + λ − √(8λ + λ²)) / 4,   α = 1 − r²,   β = 2(2 − α) − 4√(1 − α),
 
-and ``σz = σd·f·B/d²`` metres depends only on the measured disparity ``d`` (a disparity error
-of ``σd`` pixels), so the gains are a table by ``d`` and by the frames ``Δ`` since the last
-measurement (``T = Δ/fps``). The rules, in integers (:class:`trinocular.sim.track.FixedTracker`
-is their executable specification, and this unit matches it bit for bit):
+and ``σz = σd·f·B/d²`` metres depends only on the measured disparity ``d`` (a disparity error of
+``σd`` pixels), so the gains are a table by ``d`` and by the frames ``Δ`` since the last
+measurement (``T = Δ/fps``). The rules, in integers
+(:class:`trinocular.sim.analysis.track.FixedTracker` is their executable specification, and this
+unit matches it bit for bit):
 
 State: ``track``; the gap ``x`` in cm·2⁸ (:data:`FRACTION_BITS`), clamped to ``0 … 2²⁴ − 1``; its
 rate ``v`` in cm·2⁸ per frame (negative when closing), clamped to 24 bits signed; ``age``, the

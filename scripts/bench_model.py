@@ -17,7 +17,7 @@ import cv2
 
 from trinocular.hdl.config import StereoConfig
 from trinocular.sim.model import run_model
-from trinocular.sim.scene import SceneSpec, render_scene
+from trinocular.sim.scenes.road import SceneSpec, render_scene
 
 
 def main():

@@ -17,9 +17,9 @@ import time
 import cv2
 
 from trinocular.hdl.config import StereoConfig
-from trinocular.sim import drive, verilated
+from trinocular.sim.gateware import core_runner, verilated
 from trinocular.sim.model import run_model
-from trinocular.sim.scene import SceneSpec, render_scene
+from trinocular.sim.scenes.road import SceneSpec, render_scene
 
 
 def main():
@@ -37,7 +37,7 @@ def main():
     amaranth_rates, verilator_rates = [], []
     for _ in range(max(1, args.repeats // 2)):
         start = time.perf_counter()
-        (frame,) = drive.run_core(small, [images])
+        (frame,) = core_runner.run_core(small, [images])
         amaranth_rates.append((frame["cycles"] + 1) / (time.perf_counter() - start))
         v = verilated.run(small, *images, quiet=True)
         verilator_rates.append(v["total_cycles"] / v["loop_seconds"])

@@ -4,8 +4,8 @@ behind the defaults).
 
 Renders scenes with the lead vehicle at 5 … 60 m and without one, in day light and at dusk, with
 and without a vehicle in the next lane, over the *tuning* seeds (0 … N−1; the evaluation reports
-on seeds from 100 on, `trinocular.sim.evaluate.REPORT_SEED`); runs each through the numpy model
-once and applies the nearest-peak rule with every candidate threshold and window to the same
+on seeds from 100 on, `trinocular.sim.analysis.cases.REPORT_SEED`); runs each through the numpy
+model once and applies the nearest-peak rule with every candidate threshold and window to the same
 histograms. Prints, per threshold and window, how many vehicle scenes were detected within
 ±1 pixel of disparity of the truth and how many scenes gave a detection where there is no lead
 vehicle.
@@ -26,9 +26,9 @@ import sys
 from concurrent.futures import ProcessPoolExecutor
 
 from trinocular.hdl.config import PRESETS, StereoConfig
-from trinocular.sim.evaluate import TUNING_SEEDS
+from trinocular.sim.analysis.cases import TUNING_SEEDS
 from trinocular.sim.model import nearest_peak, run_model, window_histogram
-from trinocular.sim.scene import SceneSpec, render_scene
+from trinocular.sim.scenes.road import SceneSpec, render_scene
 
 DISTANCES = (5.0, 10.0, 15.0, 20.0, 30.0, 40.0, 60.0)
 DENSE = tuple(float(d) for d in range(5, 61))
@@ -49,7 +49,7 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=len(TUNING_SEEDS),
                         help="tuning seeds 0 … N−1 (default %(default)s, "
-                             "trinocular.sim.evaluate.TUNING_SEEDS)")
+                             "trinocular.sim.analysis.cases.TUNING_SEEDS)")
     parser.add_argument("--thresholds", default="8,12,16,24",
                         help="comma-separated histogram thresholds (default 8,12,16,24)")
     parser.add_argument("--windows", default="1",

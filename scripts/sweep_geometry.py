@@ -5,7 +5,7 @@
 Renders scenes with ``--clutter`` none, light and heavy (``trinocular scene --clutter``), the lead
 vehicle at every ``--step`` metres from 5 to 50 m (a car, a van or a truck by seed) and without
 one, in day light and at dusk, over the *tuning* seeds (0 … N−1; the evaluation reports the
-cluttered roads on seeds from ``trinocular.sim.evaluate.CLUTTER_SEED``, 200, on); runs each
+cluttered roads on seeds from ``trinocular.sim.analysis.cases.CLUTTER_SEED``, 200, on); runs each
 through the numpy model once and applies the post filter with every candidate
 ``min_object_height_m``, ``road_tolerance_m``, ``near_tolerance_m``, ``standing_pixels`` and
 ``histogram_threshold`` to the same disparity map. Prints, per candidate and clutter, how many
@@ -27,18 +27,18 @@ import sys
 from concurrent.futures import ProcessPoolExecutor
 
 from trinocular.hdl.config import PRESETS, StereoConfig
-from trinocular.sim.evaluate import (
+from trinocular.sim.analysis.cases import (
     SWEEP_ILLUMINATIONS,
     TUNING_SEEDS,
     clutter_case_of,
     lead_kind_of,
 )
 from trinocular.sim.model import post_filter, run_model
-from trinocular.sim.scene import CLUTTER, SceneSpec, render_scene
+from trinocular.sim.scenes.road import CLUTTER, SceneSpec, render_scene
 
 
 def measure(job):
-    """The :class:`~trinocular.sim.evaluate.ClutterCase` of one scene, ``found`` by candidate
+    """The :class:`~trinocular.sim.analysis.cases.ClutterCase` of one scene, ``found`` by candidate
     key: the scene is rendered and matched once, the post filter run with each candidate."""
     base, spec, candidates = job
     scene = render_scene(base, spec)

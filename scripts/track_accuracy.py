@@ -1,4 +1,5 @@
-"""Measure the tracker (`trinocular.sim.track`) on rendered sequences: the figures in the README.
+"""Measure the tracker (`trinocular.sim.analysis.track`) on rendered sequences: the figures in
+the README.
 
 Renders each scenario at 256 × 256 (the paper's cameras, 10 frames/s), runs every frame through
 the numpy model, tracks the disparities and prints, per scenario and seed:
@@ -11,7 +12,7 @@ the numpy model, tracks the disparities and prints, per scenario and seed:
 
 Each scenario is tracked twice on the same disparities: by the floating-point Kalman filter
 (``kalman``, what ``trinocular track`` uses) and by the gateware gap tracker's fixed-point
-alpha-beta filter (``fixed``, :class:`~trinocular.sim.track.FixedTracker`, bit-exact with
+alpha-beta filter (``fixed``, :class:`~trinocular.sim.analysis.track.FixedTracker`, bit-exact with
 :class:`~trinocular.hdl.tracker.GapTracker`), side by side. ``--sweep`` tries other filter
 constants on the same disparities (rendering is the slow part). ``--alternatives`` measures
 what was tried against the braking lag (the README's figures): the Kalman filter allowing
@@ -35,8 +36,8 @@ import numpy as np
 
 from trinocular.hdl.config import PRESETS, StereoConfig
 from trinocular.sim import api
-from trinocular.sim.sequence import Motion, render_sequence
-from trinocular.sim.track import Tracker, TrackerParams, track, track_fixed
+from trinocular.sim.analysis.track import Tracker, TrackerParams, track, track_fixed
+from trinocular.sim.scenes.sequence import Motion, render_sequence
 
 CONFIG = StereoConfig()
 SCENARIOS = {
@@ -62,7 +63,7 @@ def centroid(disparity, histogram):
 def measure(name, seed, preset="half"):
     """(disparities, truths, sub-pixel centroids) of one scenario and seed; the disparities
     are the core's steps (pixels in the paper's rule), the centroids in pixels."""
-    from trinocular.sim.scene import SceneSpec
+    from trinocular.sim.scenes.road import SceneSpec
 
     config = StereoConfig.preset(preset)
     motion, frames = SCENARIOS[name]

@@ -7,7 +7,7 @@
 from pathlib import Path
 
 from trinocular.hdl.config import StereoConfig
-from trinocular.sim.build import pin_constraints
+from trinocular.sim.flows.build import pin_constraints
 
 HEADER = """\
 # ULX3S (LFE5U-85F, CABGA381) pins of the trinocular board top with three camera ports.

@@ -24,10 +24,12 @@ from .result import MAP_DTYPES, InputError, StereoResult
 
 __all__ = [
     "InputError", "load_image", "load_triplet", "config_for", "run", "StereoResult",
-    "MAP_DTYPES",
+    "MAP_DTYPES", "note",
 ]
 
-def _note(message):
+
+def note(message):
+    """Print ``message`` as a note on stderr (the default ``notes`` of the loaders)."""
     print(f"trinocular: note: {message}", file=sys.stderr)
 
 
@@ -58,7 +60,7 @@ def _check_size(path, width, height):
                          f"trinocular takes, {MAX_SIZE}x{MAX_SIZE}")
 
 
-def load_image(path, *, notes=_note):
+def load_image(path, *, notes=note):
     """Read an 8-bit gray image; colour images are converted with the luma weights.
 
     ``0.299 R + 0.587 G + 0.114 B`` (ITU-R BT.601, OpenCV's ``COLOR_BGR2GRAY``); ``notes`` is
@@ -108,7 +110,7 @@ def load_image(path, *, notes=_note):
     return np.ascontiguousarray(image)
 
 
-def load_triplet(left, center, right, *, notes=_note):
+def load_triplet(left, center, right, *, notes=note):
     """Read the left, centre and right images; they must have the same size.
 
     The notes on colour conversion come only when all three are read, so that bad input gives

@@ -51,7 +51,9 @@ def run_amaranth(config, left, center, right, *, vcd=None, gaps=0.0, stalls=0.0,
     simulated cycles on stderr when the run is long enough to need one.
     """
     from ..hdl.matcher import Matcher
-    from . import drive  # the simulator is loaded only when this backend runs
+
+    # The simulator is loaded only when this backend runs.
+    from .gateware.core_runner import run_core
 
     expected = (config.width * config.height + 4 * config.width +
                 Matcher(config).cycles_per_frame)
@@ -61,7 +63,7 @@ def run_amaranth(config, left, center, right, *, vcd=None, gaps=0.0, stalls=0.0,
         bar = tqdm(total=expected, unit="cycle", unit_scale=True, file=sys.stderr,
                    desc="amaranth simulator", leave=False, mininterval=0.5)
     try:
-        (frame,) = drive.run_core(
+        (frame,) = run_core(
             config, [(left, center, right)], gaps=gaps, stalls=stalls, seed=seed,
             features=True, vcd=vcd, progress=None if bar is None else lambda: bar.update(1))
     finally:
@@ -72,7 +74,8 @@ def run_amaranth(config, left, center, right, *, vcd=None, gaps=0.0, stalls=0.0,
 
 
 def _from_frame(config, backend, frame):
-    """A :class:`StereoResult` from a frame dict of :func:`drive.run_core` (with features)."""
+    """A :class:`StereoResult` from a frame dict of
+    :func:`~trinocular.sim.gateware.core_runner.run_core` (with features)."""
     maps = {}
     for camera in CAMERAS:
         f = frame["features"][camera]
@@ -96,12 +99,12 @@ def _from_frame(config, backend, frame):
 
 
 def run_verilator(config, left, center, right, *, gaps=0.0, stalls=0.0, seed=0, progress=False):
-    """The exported Verilog of the core under Verilator (:mod:`trinocular.sim.verilated`).
+    """The exported Verilog of the core under Verilator (:mod:`trinocular.sim.gateware.verilated`).
 
     The first run of a configuration builds the model (15 to 60 s, reported on stderr) into the
     cache; later runs reuse it. Every map comes out of the Verilog, as for ``amaranth``.
     """
-    from . import verilated
+    from .gateware import verilated
 
     frame = verilated.run(config, left, center, right, gaps=gaps, stalls=stalls, seed=seed,
                           quiet=not progress)

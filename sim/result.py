@@ -173,6 +173,6 @@ class StereoResult:
         for name, dtype in map_dtypes(self.config).items():
             np.save(out / f"{name}.npy", np.asarray(self.maps[name], dtype=dtype))
         if pictures and center is not None:
-            from . import pictures as pics
+            from .analysis import pictures as pics
             pics.write_pictures(out, center, self)
         write_atomically(out / "result.json", json.dumps(self.to_json(), indent=2) + "\n")

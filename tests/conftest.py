@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from trinocular.hdl.config import StereoConfig
-from trinocular.sim import tsukuba as tsukuba_set
+from trinocular.sim.scenes import tsukuba as tsukuba_set
 
 # helpers.py (checks the test modules share) is imported, not collected: have pytest rewrite its
 # asserts too, so that a failing check shows its values as in a test module.
@@ -54,7 +54,7 @@ def small_triplets():
     The road scene is a 256 × 256 render cut down around the lead vehicle, 30 m ahead (d = 6.4); the
     Tsukuba patch is cut from the col2/3/4 window, where the lamp and the head stand.
     """
-    from trinocular.sim.scene import SceneSpec, render_scene
+    from trinocular.sim.scenes.road import SceneSpec, render_scene
 
     rng = np.random.default_rng(7)
     random = tuple(rng.integers(0, 256, (SMALL.height, SMALL.width), dtype=np.uint8)

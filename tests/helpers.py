@@ -19,10 +19,11 @@ from trinocular.hdl.post_filter import PostFilter
 from trinocular.hdl.raster import input_layout
 from trinocular.hdl.tables import distance_table
 from trinocular.sim import cli, model
-from trinocular.sim.drive import raster, run_post_filter
+from trinocular.sim.analysis.track import FixedTracker
+from trinocular.sim.flows.synth import frame_period_cycles
+from trinocular.sim.gateware.stimulus import raster
+from trinocular.sim.gateware.units import run_post_filter
 from trinocular.sim.result import SUPPORT_MAPS
-from trinocular.sim.synth import frame_period_cycles
-from trinocular.sim.track import FixedTracker
 
 from conftest import SMALL
 

@@ -10,8 +10,8 @@ import pytest
 from trinocular.hdl.board import LED_COUNT, BoardTop
 from trinocular.hdl.config import StereoConfig
 from trinocular.hdl.tables import distance_table
-from trinocular.sim.board import result_line, run_board, stored_triplet
-from trinocular.sim.build import pin_constraints
+from trinocular.sim.flows.build import pin_constraints
+from trinocular.sim.gateware.board import result_line, run_board, stored_triplet
 from trinocular.sim.model import run_model
 
 from helpers import FLOW_TIMEOUT, assert_one_line_error, trinocular

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from trinocular.hdl.camera_port import MIN_PIXEL_DIVISOR, CameraPort
-from trinocular.sim.drive import simulate
+from trinocular.sim.gateware.stimulus import simulate
 
 
 def camera_waveform(frames, rng, *, h_blank=3, v_blank=2, slowest=7, lead=0):

@@ -267,7 +267,7 @@ def fail_pictures(monkeypatch):
         (out_dir / "disparity.png").write_bytes(b"half a picture")
         raise no_space(out_dir / "disparity.png")
 
-    monkeypatch.setattr("trinocular.sim.pictures.write_pictures", write_pictures)
+    monkeypatch.setattr("trinocular.sim.analysis.pictures.write_pictures", write_pictures)
 
 
 @pytest.mark.parametrize("name", ["run", "demo"])
@@ -305,7 +305,7 @@ def test_scene_failure_midway_leaves_no_folder(capsys, monkeypatch, work):
         Path(path).write_bytes(cv2.imencode(".png", image)[1].tobytes())
         return True
 
-    monkeypatch.setattr("trinocular.sim.scene.cv2.imwrite", imwrite)
+    monkeypatch.setattr("trinocular.sim.scenes.road.cv2.imwrite", imwrite)
     assert_fails(capsys, COMMANDS["scene"](None, work / "out"), "could not write",
                  "center.png")
 
@@ -322,7 +322,7 @@ def test_evaluate_failure_midway_keeps_the_folder_as_it_was(capsys, monkeypatch,
         (out / "distance.png").write_bytes(b"a plot")
         raise InputError("the sweep went wrong")
 
-    monkeypatch.setattr("trinocular.sim.evaluate.evaluate", evaluate)
+    monkeypatch.setattr("trinocular.sim.analysis.evaluate.evaluate", evaluate)
     assert_fails(capsys, ["evaluate", "--quick", "--no-verilator", "--out", docs],
                  "the sweep went wrong")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["docs"]
@@ -343,7 +343,7 @@ def test_build_failure_midway_is_not_complete(capsys, monkeypatch, tmp_path):
         raise InputError(f"yosys synth_ecp5 failed (exit 1): out of memory; log in "
                          f"{work / 'yosys.log'}")
 
-    monkeypatch.setattr("trinocular.sim.build.synth_ecp5", synth_ecp5)
+    monkeypatch.setattr("trinocular.sim.flows.build.synth_ecp5", synth_ecp5)
     assert_fails(capsys, ["build", "--width", "32", "--height", "24", "--max-disparity", "8",
                           "--source", "cameras", "--out", out], "yosys synth_ecp5 failed",
                  progress=True)

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from trinocular.hdl.core import StereoCore
-from trinocular.sim.export import to_verilog
+from trinocular.sim.flows.export import to_verilog
 
 from conftest import SMALL
 

@@ -6,8 +6,8 @@ import pytest
 from trinocular.hdl.config import StereoConfig
 from trinocular.hdl.core import StereoCore
 from trinocular.sim import model
-from trinocular.sim.drive import run_core
-from trinocular.sim.synth import frame_period_cycles
+from trinocular.sim.flows.synth import frame_period_cycles
+from trinocular.sim.gateware.core_runner import run_core
 
 from conftest import SMALL, SMALL_PAPER
 from helpers import WIDE, assert_frame_equals_model, random_triplets

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from trinocular.hdl.config import StereoConfig
-from trinocular.sim import evaluate
-from trinocular.sim.scene import SceneSpec
+from trinocular.sim.analysis import cases
+from trinocular.sim.scenes.road import SceneSpec
 
 from conftest import TSUKUBA
 from helpers import assert_one_line_error, trinocular
@@ -15,9 +15,9 @@ CONFIG = StereoConfig()
 
 
 def test_known_distance_gives_its_error():
-    case, scene, result = evaluate.scene_case(CONFIG, SceneSpec(lead_distance_m=20.0, seed=0))
+    case, scene, result = cases.scene_case(CONFIG, SceneSpec(lead_distance_m=20.0, seed=0))
     assert case.found and case.within_quantisation
-    error, relative, quantum = evaluate.distance_error(case.measured, 20.0, CONFIG)
+    error, relative, quantum = cases.distance_error(case.measured, 20.0, CONFIG)
     assert error == pytest.approx(CONFIG.distance_m(result.peak.disparity) - 20.0)
     assert relative == pytest.approx(error / 20.0)
     assert quantum == pytest.approx(400 / 192)
@@ -25,20 +25,20 @@ def test_known_distance_gives_its_error():
 
 
 def test_distance_error_arithmetic():
-    assert evaluate.distance_error(21.0, 20.0, CONFIG) == pytest.approx((1.0, 0.05, 400 / 192))
+    assert cases.distance_error(21.0, 20.0, CONFIG) == pytest.approx((1.0, 0.05, 400 / 192))
 
 
 def test_a_wrong_disparity_map_drops_the_accuracy():
     rng = np.random.default_rng(0)
     truth = rng.uniform(5, 14, (64, 64))
     right = np.rint(truth).astype(np.int16)
-    good, n = evaluate.accuracy(right, truth)
-    bad, _ = evaluate.accuracy(right + 3, truth)
+    good, n = cases.accuracy(right, truth)
+    bad, _ = cases.accuracy(right + 3, truth)
     assert good == 1.0 and n == 64 * 64
     assert bad == 0.0
     partly = right.copy()
     partly[:32] = -1                        # unmatched pixels are not counted
-    assert evaluate.accuracy(partly, truth) == (1.0, 32 * 64)
+    assert cases.accuracy(partly, truth) == (1.0, 32 * 64)
 
 
 def test_binocular_matching_against_a_brute_force_reference():
@@ -49,7 +49,7 @@ def test_binocular_matching_against_a_brute_force_reference():
     shape = (config.height, config.width)
     right = (rng.random(shape) < 0.2, rng.random(shape) < 0.2)
     center = (rng.random(shape) < 0.2, rng.random(shape) < 0.2)
-    disparity, multi = evaluate.match_binocular(right, center, config)
+    disparity, multi = cases.match_binocular(right, center, config)
     for y in range(config.height):
         for x in range(config.width):
             hits = []

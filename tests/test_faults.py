@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from trinocular.hdl.core import CAMERAS
-from trinocular.sim.drive import run_core
-from trinocular.sim.synth import frame_period_cycles
+from trinocular.sim.flows.synth import frame_period_cycles
+from trinocular.sim.gateware.core_runner import run_core
 
 from conftest import SMALL
 from helpers import (

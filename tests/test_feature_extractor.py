@@ -6,7 +6,8 @@ import pytest
 from trinocular.hdl.config import StereoConfig
 from trinocular.hdl.feature_extractor import FeatureExtractor
 from trinocular.sim import model
-from trinocular.sim.drive import feature_frame, raster, run_feature_extractors, simulate
+from trinocular.sim.gateware.stimulus import feature_frame, raster, simulate
+from trinocular.sim.gateware.units import run_feature_extractors
 
 from conftest import SMALL
 from helpers import assert_same_as_model

@@ -22,13 +22,9 @@ from trinocular.hdl.core import StereoCore
 from trinocular.hdl.matcher import Matcher
 from trinocular.hdl.segment_filter import SegmentFilter
 from trinocular.sim import model
-from trinocular.sim.drive import (
-    gap_pattern,
-    run_core,
-    run_feature_extractors,
-    run_matcher,
-    run_window_unit,
-)
+from trinocular.sim.gateware.core_runner import run_core
+from trinocular.sim.gateware.stimulus import gap_pattern
+from trinocular.sim.gateware.units import run_feature_extractors, run_matcher, run_window_unit
 
 from helpers import CAMERAS, assert_frame_equals_model, assert_matches, assert_same_as_model
 from helpers import check as check_post_filter

@@ -8,7 +8,8 @@ from amaranth.hdl._mem import MemoryInstance
 from trinocular.hdl.gradient import Gradient
 from trinocular.hdl.tables import gradient_table, sobel_table
 from trinocular.sim import model
-from trinocular.sim.drive import gap_pattern, raster, run_window_unit, simulate
+from trinocular.sim.gateware.stimulus import gap_pattern, raster, simulate
+from trinocular.sim.gateware.units import run_window_unit
 
 from conftest import SMALL
 

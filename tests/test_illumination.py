@@ -13,7 +13,7 @@ import pytest
 from trinocular.hdl.config import StereoConfig
 from trinocular.hdl.tables import gradient_table, sobel_table
 from trinocular.sim import model
-from trinocular.sim.scene import SceneSpec, render_scene
+from trinocular.sim.scenes.road import SceneSpec, render_scene
 
 CONFIG = StereoConfig()
 

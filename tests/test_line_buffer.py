@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from trinocular.hdl.line_buffer import LineBuffer
-from trinocular.sim.drive import simulate
+from trinocular.sim.gateware.stimulus import simulate
 
 
 @pytest.mark.parametrize("length, lines, width", [(5, 1, 8), (7, 2, 8), (4, 4, 2)])

@@ -6,7 +6,7 @@ import pytest
 from trinocular.hdl.config import StereoConfig
 from trinocular.hdl.matcher import Matcher, matching_cycles_per_group
 from trinocular.sim import model
-from trinocular.sim.drive import run_matcher
+from trinocular.sim.gateware.units import run_matcher
 
 from conftest import SMALL, SMALL_PAPER
 from helpers import CAMERAS, assert_matches

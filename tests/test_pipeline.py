@@ -6,7 +6,7 @@ import pytest
 
 from trinocular.hdl.config import StereoConfig
 from trinocular.sim import api
-from trinocular.sim.scene import SceneSpec, render_scene
+from trinocular.sim.scenes.road import SceneSpec, render_scene
 
 CONFIG = StereoConfig()
 PAPER = StereoConfig.preset("paper")

@@ -6,7 +6,7 @@ import pytest
 from trinocular.hdl.post_filter import PostFilter
 from trinocular.hdl.tables import SUPPORT_MAX, head_row_table, road_row_table
 from trinocular.sim import model
-from trinocular.sim.drive import run_post_filter
+from trinocular.sim.gateware.units import run_post_filter
 
 from conftest import SMALL, SMALL_PAPER
 from helpers import check

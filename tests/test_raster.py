@@ -13,7 +13,7 @@ from trinocular.hdl.raster import (
     output_layout,
     raster_signature,
 )
-from trinocular.sim.drive import gap_pattern, simulate
+from trinocular.sim.gateware.stimulus import gap_pattern, simulate
 
 # --- check_size ------------------------------------------------------------------------------
 

@@ -5,8 +5,8 @@ import pytest
 
 from trinocular.hdl.config import StereoConfig
 from trinocular.hdl.result_line import ResultLine, field_digits
-from trinocular.sim.board import result_line
-from trinocular.sim.drive import collect_ready, simulate
+from trinocular.sim.gateware.board import result_line
+from trinocular.sim.gateware.stimulus import collect_ready, simulate
 from trinocular.sim.model import PeakResult
 
 from conftest import SMALL

@@ -1,4 +1,4 @@
-"""Tests of the synthetic road-scene renderer `trinocular.sim.scene`."""
+"""Tests of the synthetic road-scene renderer `trinocular.sim.scenes.road`."""
 
 import json
 import math
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from trinocular.hdl.config import StereoConfig
-from trinocular.sim.scene import (
+from trinocular.sim.scenes.road import (
     CAMERA_SIDES,
     CLUTTER,
     LABELS,

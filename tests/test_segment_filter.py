@@ -5,7 +5,8 @@ import pytest
 
 from trinocular.hdl.segment_filter import SegmentFilter
 from trinocular.sim import model
-from trinocular.sim.drive import gap_pattern, run_window_unit
+from trinocular.sim.gateware.stimulus import gap_pattern
+from trinocular.sim.gateware.units import run_window_unit
 
 from conftest import SMALL
 

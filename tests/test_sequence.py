@@ -1,5 +1,5 @@
-"""Scene sequences (`trinocular.sim.sequence`) and the `scene --sequence` and `track` commands:
-the motions, the folder layout, what `track` writes, and bad folders."""
+"""Scene sequences (`trinocular.sim.scenes.sequence`) and the `scene --sequence` and `track`
+commands: the motions, the folder layout, what `track` writes, and bad folders."""
 
 import csv
 import json
@@ -9,8 +9,8 @@ import cv2
 import numpy as np
 import pytest
 
-from trinocular.sim.sequence import Motion, read_sequence
-from trinocular.sim.track import CSV_COLUMNS
+from trinocular.sim.analysis.track import CSV_COLUMNS
+from trinocular.sim.scenes.sequence import Motion, read_sequence
 
 from helpers import assert_fails, call
 

@@ -8,7 +8,7 @@ from amaranth.hdl import signed, unsigned
 from amaranth.lib import wiring
 
 from trinocular.hdl.tracker import FPS_BITS, RATE_BITS, SerialMultiplier
-from trinocular.sim.drive import simulate
+from trinocular.sim.gateware.stimulus import simulate
 
 
 def extremes(a_width, b_width):

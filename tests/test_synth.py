@@ -6,9 +6,9 @@ import pytest
 
 from trinocular.hdl.config import StereoConfig
 from trinocular.hdl.matcher import Matcher
+from trinocular.sim.flows.synth import abc9_died, cycles_per_frame, frame_period_cycles
+from trinocular.sim.flows.tools import StepFailed, prepare_tool, run_step
 from trinocular.sim.result import InputError
-from trinocular.sim.synth import abc9_died, cycles_per_frame, frame_period_cycles
-from trinocular.sim.tools import StepFailed, prepare_tool, run_step
 
 from helpers import FLOW_TIMEOUT, assert_one_line_error, trinocular
 

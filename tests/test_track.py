@@ -1,15 +1,15 @@
-"""The tracker (`trinocular.sim.track`): unit rules on made-up disparities, and its accuracy on
-rendered sequences through the numpy model (the tolerances the README states, measured with
-``scripts/track_accuracy.py``)."""
+"""The tracker (`trinocular.sim.analysis.track`): unit rules on made-up disparities, and its
+accuracy on rendered sequences through the numpy model (the tolerances the README states,
+measured with ``scripts/track_accuracy.py``)."""
 
 import pytest
 
 from trinocular.hdl.config import StereoConfig
 from trinocular.sim import api
-from trinocular.sim.drive import run_core
+from trinocular.sim.analysis.track import Tracker, TrackerParams, follow, track
+from trinocular.sim.gateware.core_runner import run_core
 from trinocular.sim.result import StereoResult
-from trinocular.sim.sequence import Motion, render_sequence
-from trinocular.sim.track import Tracker, TrackerParams, follow, track
+from trinocular.sim.scenes.sequence import Motion, render_sequence
 
 from conftest import SMALL as CORE
 from helpers import SLOT, camera_streams

@@ -1,6 +1,6 @@
 """The gap tracker in gateware (`trinocular.hdl.tracker.GapTracker`): bit-exact with its model
-(`trinocular.sim.track.FixedTracker`) on every output of every frame, its tables, its rules and
-its accuracy on rendered sequences."""
+(`trinocular.sim.analysis.track.FixedTracker`) on every output of every frame, its tables, its
+rules and its accuracy on rendered sequences."""
 
 import math
 
@@ -16,9 +16,9 @@ from trinocular.hdl.tracker import (
     tracker_tables,
 )
 from trinocular.sim import api
-from trinocular.sim.drive import run_tracker
-from trinocular.sim.sequence import Motion, render_sequence
-from trinocular.sim.track import FixedTracker, track_fixed
+from trinocular.sim.analysis.track import FixedTracker, track_fixed
+from trinocular.sim.gateware.units import run_tracker
+from trinocular.sim.scenes.sequence import Motion, render_sequence
 
 from helpers import CONFIG, frame, model_outputs, random_inputs
 

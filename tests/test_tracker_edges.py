@@ -14,11 +14,12 @@ import pytest
 from trinocular.hdl.config import StereoConfig
 from trinocular.hdl.tables import distance_table
 from trinocular.hdl.tracker import TrackerParams, alpha_beta, tracker_tables
-from trinocular.sim import api, cli, verilated
-from trinocular.sim.drive import run_tracker
+from trinocular.sim import api, cli
+from trinocular.sim.analysis.track import FixedTracker, follow
+from trinocular.sim.gateware import verilated
+from trinocular.sim.gateware.units import run_tracker
 from trinocular.sim.result import StereoResult
-from trinocular.sim.sequence import Motion, read_sequence, write_sequence
-from trinocular.sim.track import FixedTracker, follow
+from trinocular.sim.scenes.sequence import Motion, read_sequence, write_sequence
 
 from helpers import assert_fails, call
 

@@ -7,7 +7,7 @@ from amaranth.hdl import Module
 from trinocular.hdl.camera_port import CameraPort
 from trinocular.hdl.core import CAMERAS
 from trinocular.hdl.triplet_source import TripletSource
-from trinocular.sim.drive import simulate
+from trinocular.sim.gateware.stimulus import simulate
 
 
 def triplet(shape=(4, 6), seed=0):

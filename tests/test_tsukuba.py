@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 
 from trinocular.hdl.config import StereoConfig
-from trinocular.sim import api, tsukuba
+from trinocular.sim import api
+from trinocular.sim.scenes import tsukuba
 
 
 def accuracy(result, truth):

@@ -5,8 +5,8 @@ import itertools
 import pytest
 
 from trinocular.hdl.uart import UARTTransmitter
-from trinocular.sim.board import decode_uart
-from trinocular.sim.drive import simulate
+from trinocular.sim.gateware.board import decode_uart
+from trinocular.sim.gateware.stimulus import simulate
 
 
 @pytest.mark.parametrize("divisor", [2, 5, 8])

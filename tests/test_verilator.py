@@ -10,11 +10,12 @@ import pytest
 from trinocular.hdl.config import StereoConfig
 from trinocular.hdl.core import StereoCore
 from trinocular.hdl.tracker import GapTracker, TrackerParams
-from trinocular.sim import api, verilated
-from trinocular.sim.drive import run_core
-from trinocular.sim.export import make_unit, to_verilog
+from trinocular.sim import api
+from trinocular.sim.flows.export import make_unit, to_verilog
+from trinocular.sim.gateware import verilated
+from trinocular.sim.gateware.core_runner import run_core
 from trinocular.sim.result import SUPPORT_MAPS, map_dtypes
-from trinocular.sim.scene import SceneSpec, render_scene
+from trinocular.sim.scenes.road import SceneSpec, render_scene
 
 from conftest import SMALL, tsukuba_triplet
 from helpers import assert_one_line_error, model_outputs, random_inputs, trinocular

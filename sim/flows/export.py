@@ -3,17 +3,17 @@
 from amaranth.back import verilog
 from amaranth.hdl import Const
 
-from ..hdl.board import BoardTop
-from ..hdl.core import StereoCore
-from ..hdl.feature_extractor import FeatureExtractor
-from ..hdl.gradient import Gradient
-from ..hdl.line_buffer import LineBuffer
-from ..hdl.matcher import Matcher
-from ..hdl.post_filter import PostFilter
-from ..hdl.segment_filter import SegmentFilter
-from ..hdl.tables import gradient_table
-from ..hdl.thinning import Thinning
-from ..hdl.tracker import GapTracker
+from ...hdl.board import BoardTop
+from ...hdl.core import StereoCore
+from ...hdl.feature_extractor import FeatureExtractor
+from ...hdl.gradient import Gradient
+from ...hdl.line_buffer import LineBuffer
+from ...hdl.matcher import Matcher
+from ...hdl.post_filter import PostFilter
+from ...hdl.segment_filter import SegmentFilter
+from ...hdl.tables import gradient_table
+from ...hdl.thinning import Thinning
+from ...hdl.tracker import GapTracker
 
 __all__ = ["UNITS", "make_unit", "ports_of", "to_verilog"]
 

@@ -4,11 +4,11 @@ import json
 import time
 from pathlib import Path
 
-from ..hdl.board import BoardTop
-from ..hdl.tables import distance_table
-from .board import TEST_DISTANCE_M, result_line, stored_triplet
-from .model import run_model
-from .result import InputError, write_atomically
+from ...hdl.board import BoardTop
+from ...hdl.tables import distance_table
+from ..gateware.board import TEST_DISTANCE_M, result_line, stored_triplet
+from ..model import run_model
+from ..result import InputError, write_atomically
 from .synth import DEVICES, fpga_tools, synth_ecp5
 from .tools import reporter, run_step
 
@@ -25,7 +25,7 @@ NAME = "trinocular_ulx3s"
 def board_design(config, *, source="test", distance_m=TEST_DISTANCE_M):
     """The ULX3S platform and top of a board design; with ``source="test"`` also the stored
     triplet. Returns ``(platform, top, images)``."""
-    from ..hdl.ulx3s import BAUD, CLOCK_HZ, ULX3SPlatform, ULX3STop
+    from ...hdl.ulx3s import BAUD, CLOCK_HZ, ULX3SPlatform, ULX3STop
 
     if source not in SOURCES:
         raise InputError(f"unknown source {source!r} (choose from {', '.join(SOURCES)})")

@@ -1,9 +1,9 @@
 """The board top in software: the result line it must send, its stored triplet, and an Amaranth
 simulation that decodes its UART."""
 
-from ..hdl.board import BoardTop
-from .drive import simulate
-from .scene import SceneSpec, render_scene
+from ...hdl.board import BoardTop
+from ..scenes.road import SceneSpec, render_scene
+from .stimulus import simulate
 
 __all__ = ["result_line", "stored_triplet", "decode_uart", "run_board", "TEST_DISTANCE_M"]
 

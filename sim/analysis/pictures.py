@@ -9,7 +9,7 @@ import cv2
 import numpy as np
 
 __all__ = ["write_pictures", "disparity_picture", "edges_picture", "histogram_picture",
-           "track_picture", "pyplot"]
+           "track_picture", "pyplot", "detection_plot", "distance_plots"]
 
 
 def pyplot():
@@ -126,7 +126,8 @@ def write_pictures(out_dir, center_image, result):
 
 def track_picture(rows, path, title=None):
     """A tracked sequence over time: true, measured and filtered gap above, true and estimated
-    closing speed below; frames without a vehicle shaded (`trinocular.sim.track.TrackRow`)."""
+    closing speed below; frames without a vehicle shaded
+    (`trinocular.sim.analysis.track.TrackRow`)."""
     plt = pyplot()
 
     def series(get):
@@ -155,4 +156,59 @@ def track_picture(rows, path, title=None):
     bottom.legend(fontsize=8, loc="upper right")
     top.set_title(title or "tracked lead vehicle", fontsize=10)
     fig.savefig(path, bbox_inches="tight")
+    plt.close(fig)
+
+
+def detection_plot(config, rates, path):
+    """Found within ±1 disparity against true distance, one line per rule and light, with the
+    distances of disparities n + ½ marked (``rates`` as the evaluation's detection section
+    computes them); written to ``path``."""
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(10, 4))
+    names = list(dict.fromkeys(name for name, _ in rates))
+    lights = sorted({light for _, light in rates}, reverse=True)
+    for (name, light), (distances, rate) in rates.items():
+        ax.plot(distances, [100 * r for r in rate], ("-", "--", ":")[lights.index(light)],
+                color=f"C{names.index(name)}", label=f"{name}, light {light:g}")
+    top = max(max(d) for d, _ in rates.values())
+    low = min(min(d) for d, _ in rates.values())
+    for n in range(1, 100):          # disparities n + ½: where the paper's rule has no match
+        z = config.distance_scale_m / (n + 0.5)
+        if low <= z <= top:
+            ax.axvline(z, color="0.85", lw=0.8, zorder=0)
+    ax.set_xlabel("true distance (m); grey: disparity n + ½")
+    ax.set_ylabel("within ±1 disparity (% of scenes)")
+    ax.set_ylim(-2, 102)
+    ax.legend(fontsize=8, ncol=3, loc="lower left")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def distance_plots(config, cases, distances, path, illuminations):
+    """Measured distance and its error against the truth for the found ``cases`` (one marker per
+    light of ``illuminations``), with the ±1-disparity band; written to ``path``."""
+    plt = pyplot()
+    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4))
+    for i, marker in zip(illuminations, "os^"):
+        sel = [c for c in cases if c.distance is not None and c.illumination == i and c.found]
+        if sel:
+            a.scatter([c.distance for c in sel], [c.measured for c in sel], marker=marker,
+                      label=f"light {i:g}", alpha=0.6)
+            b.scatter([c.distance for c in sel],
+                      [100 * (c.measured - c.distance) / c.distance for c in sel],
+                      marker=marker, label=f"light {i:g}", alpha=0.6)
+    z = np.linspace(min(distances), max(distances), 100)
+    a.plot(z, z, "k-", lw=0.8, label="truth")
+    q = 100 * z / config.distance_scale_m
+    b.plot(z, q, "k--", lw=0.8, label="±1 disparity")
+    b.plot(z, -q, "k--", lw=0.8)
+    a.set_xlabel("true distance (m)")
+    a.set_ylabel("measured distance (m)")
+    b.set_xlabel("true distance (m)")
+    b.set_ylabel("error (%)")
+    a.legend()
+    b.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
     plt.close(fig)

@@ -60,9 +60,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from ..hdl.config import MAX_SIZE, StereoConfig
-from .result import InputError
-from .scene import LANE_WIDTH, SceneSpec, render_scene, write_scene
+from ...hdl.config import MAX_SIZE, StereoConfig
+from ..result import InputError
+from .road import LANE_WIDTH, SceneSpec, render_scene, write_scene
 
 __all__ = ["KINDS", "Motion", "LeadState", "frame_name", "render_sequence", "write_sequence",
            "read_sequence", "read_videos", "SequenceFolder", "SequenceVideos", "VIDEO_SUFFIXES"]
@@ -362,7 +362,7 @@ class SequenceFolder(_Sequence):
         InputError
             A missing or unreadable image, or a frame whose size differs from the first's.
         """
-        from . import api
+        from .. import api
 
         size = None
         for frame in self.frames:

@@ -47,8 +47,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..hdl.tables import distance_table
-from ..hdl.tracker import (
+from ...hdl.tables import distance_table
+from ...hdl.tracker import (
     FRACTION_BITS,
     GAIN_BITS,
     GAP_BITS,

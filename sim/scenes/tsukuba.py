@@ -75,7 +75,7 @@ def load(folder=None, window=WINDOW):
     InputError
         A file missing or not an 8-bit image (`trinocular.sim.api.load_image`).
     """
-    from .api import load_image
+    from ..api import load_image
 
     paths = files(default_folder() if folder is None else folder)
     return {key: load_image(path, notes=lambda _: None)[window] for key, path in paths.items()}

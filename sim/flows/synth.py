@@ -21,11 +21,11 @@ from pathlib import Path
 
 from amaranth.back import rtlil
 
-from ..hdl.core import map_cycles_per_frame
-from ..hdl.matcher import matching_cycles_per_group
-from ..hdl.post_filter import PostFilter
+from ...hdl.core import map_cycles_per_frame
+from ...hdl.matcher import matching_cycles_per_group
+from ...hdl.post_filter import PostFilter
+from ..result import InputError
 from .export import UNITS, make_unit, ports_of, to_verilog
-from .result import InputError
 from .tools import StepFailed, find_tool, prepare_tool, reporter, run_step
 
 __all__ = ["DEVICES", "PAPER_FRAMES_PER_SECOND", "PAPER_AND_GATES", "TRANSISTORS_PER_NAND2",

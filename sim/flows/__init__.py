@@ -1,0 +1,3 @@
+"""The hardware flows: Verilog export (:mod:`.export`), synthesis, placement and routing on ECP5
+and the ASIC gate count (:mod:`.synth`), the ULX3S bitstream (:mod:`.build`), and the helpers
+that find and run the YoWASP tools (:mod:`.tools`)."""
