@@ -50,13 +50,11 @@ def run_amaranth(config, left, center, right, *, vcd=None, gaps=0.0, stalls=0.0,
     back-pressure on the map stream (seeded by ``seed``); ``progress`` shows a bar of
     simulated cycles on stderr when the run is long enough to need one.
     """
-    from ..hdl.matcher import Matcher
-
     # The simulator is loaded only when this backend runs.
+    from .flows.synth import cycles_per_frame
     from .gateware.core_runner import run_core
 
-    expected = (config.width * config.height + 4 * config.width +
-                Matcher(config).cycles_per_frame)
+    expected = cycles_per_frame(config)        # the run, for the progress bar
     bar = None
     if progress and expected > 4000:  # about three seconds of simulation
         from tqdm import tqdm

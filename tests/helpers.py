@@ -12,6 +12,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import cv2
 import numpy as np
 
 from trinocular.hdl.config import StereoConfig
@@ -243,3 +244,16 @@ def random_inputs(rng, count, config=CONFIG):
             noisy = int(min(max(round(d + rng.normal(0, 0.3)), 1), max_disparity))
             inputs.append(take(noisy, elapsed=elapsed))
     return inputs[:count]
+
+
+def write_video(path, frames, size=(64, 48), fps=10, images=None):
+    """A lossless gray video (FFV1) of ``frames`` frames: ``images``, or seeded noise."""
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"FFV1"), fps, size,
+                             isColor=False)
+    assert writer.isOpened()
+    rng = np.random.default_rng(3)
+    for k in range(frames):
+        writer.write(images[k] if images is not None else
+                     rng.integers(0, 256, (size[1], size[0]), dtype=np.uint8))
+    writer.release()
+    return path

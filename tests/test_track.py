@@ -2,6 +2,7 @@
 accuracy on rendered sequences through the numpy model (the tolerances the README states,
 measured with ``scripts/track_accuracy.py``)."""
 
+import numpy as np
 import pytest
 
 from trinocular.hdl.config import StereoConfig
@@ -12,7 +13,7 @@ from trinocular.sim.result import StereoResult
 from trinocular.sim.scenes.sequence import Motion, render_sequence
 
 from conftest import SMALL as CORE
-from helpers import SLOT, camera_streams
+from helpers import CAMERAS, SLOT, call, camera_streams, write_video
 
 CONFIG = StereoConfig()
 SCALE = CONFIG.distance_scale_m         # 192 m·px
@@ -177,3 +178,56 @@ def test_follow_takes_frames_the_core_did_not_report():
     assert [row.time_s for row in rows] == [0.0, 0.2, 0.4, 0.6, 0.8]
     assert [row.true_distance_m for row in rows] == [0.0, 1.0, 2.0, 3.0, 4.0]
     assert not any(row.fault for row in rows)
+
+
+# --- edge cases found by a review: extreme filter constants, a vehicle found at disparity 0
+# (beyond range) is no measurement ---
+
+@pytest.mark.parametrize("flag", [["--sigma-accel", "1e160"], ["--sigma-disparity", "1e-160"]])
+def test_track_fixed_with_an_extreme_sigma_is_no_traceback(tmp_path, capsys, flag):
+    videos = [write_video(tmp_path / f"{c}.mkv", 2) for c in CAMERAS]
+    status, _, err = call(capsys, "track", *videos, "--backend", "numpy", "--max-disparity",
+                          "12", "--filter", "fixed", *flag, "--out", tmp_path / "out")
+    # Extreme filter constants still give a track of every frame: no overflow, no traceback.
+    assert "Traceback" not in err and status == 0, err
+    rows = (tmp_path / "out" / "track.csv").read_text().splitlines()
+    assert len(rows) == 3 and rows[1].split(",")[2] == "1"      # header, two frames, found
+
+
+@pytest.mark.parametrize("fixed", [False, True], ids=["kalman", "fixed"])
+def test_follow_takes_a_result_found_at_disparity_zero(fixed):
+    # With min_disparity 0 the post filter reports found=True, d=0 (a peak at infinity). The
+    # gateware tracker takes d = 0 as no measurement; the float Tracker raises ValueError and
+    # FixedTracker.estimate divides by zero.
+    config = StereoConfig(min_disparity=0, lane_half_width_m=None)
+    at_zero = StereoResult(config=config, backend="numpy", maps={}, nearest_step=0,
+                           found=True, peak_count=500, distance_cm=0)
+    rows = follow([at_zero], TrackerParams(), fixed=fixed)
+    assert rows[0].estimate.filtered_distance_m is None
+
+
+def _far_edges():
+    """A triplet of one image of vertical edges, the same in all three cameras: every edge
+    matches at d = 0."""
+    rng = np.random.default_rng(1)
+    config = StereoConfig(width=64, height=48, max_disparity=12, min_disparity=0,
+                          lane_half_width_m=None)
+    for _ in range(20):
+        cols = np.zeros(64)
+        for x in sorted(rng.choice(np.arange(4, 60), 14, replace=False)):
+            cols[x:] = rng.integers(0, 256)
+        image = np.tile(cols, (48, 1)).astype(np.uint8)
+        result = api.run(config, image, image, image, backend="numpy")
+        if result.found and result.nearest_disparity == 0:
+            return image
+    raise AssertionError("no image with its peak at d = 0")
+
+
+@pytest.mark.parametrize("filter_", ["kalman", "fixed"])
+def test_track_of_a_peak_at_disparity_zero_is_no_traceback(tmp_path, capsys, filter_):
+    image = _far_edges()
+    videos = [write_video(tmp_path / f"{c}.mkv", 3, images=[image] * 3) for c in CAMERAS]
+    status, _, err = call(capsys, "track", *videos, "--backend", "numpy", "--max-disparity",
+                          "12", "--min-disparity", "0", "--lane-half-width-m", "none",
+                          "--filter", filter_, "--out", tmp_path / "out")
+    assert "Traceback" not in err and status == 0, err

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from trinocular.hdl.config import StereoConfig
+from trinocular.hdl.tables import distance_table
 from trinocular.hdl.tracker import (
     HITS_MAX,
     GapTracker,
@@ -184,3 +185,49 @@ def test_approach_speed_converges():
         true_ttc = t["true_distance_m"] / t["true_speed_mps"]
         assert e.ttc_s == pytest.approx(true_ttc, rel=0.25), k
     assert not math.isnan(estimates[-1].filtered_distance_m)
+
+
+# --- edge cases found by a review: gains of a large tracking index (alpha_beta without
+# cancellation), the tables and the unit for a tiny sigma ---
+
+DEFAULTS = StereoConfig()
+
+def _kalata(lam):
+    """Kalata's gains, with r in its cancellation-free form 4 / (4 + λ + √(λ² + 8λ))."""
+    r = 4 / (4 + lam + math.sqrt(lam * lam + 8 * lam)) if lam < 1e150 else 0.0
+    return 1 - r * r, 2 * (1 - r) ** 2
+
+
+@pytest.mark.parametrize("lam", [9.511957285106166e16, 100447702950.00331, 1e160])
+def test_alpha_beta_of_a_large_tracking_index(lam):
+    # (4 + λ − √(8λ + λ²)) / 4 subtracts two nearly equal numbers: at λ ≈ 1e17 r comes out
+    # as −4 (α = −15, β = 18), at 1e11 β is 1 − 2⁻¹⁶ short of 2 in the table, and past 1e154
+    # λ² overflows (α = −inf, β = nan).
+    alpha, beta = alpha_beta(lam)
+    want_alpha, want_beta = _kalata(lam)
+    assert 0 <= alpha <= 1 and 0 <= beta <= 2
+    assert round(alpha * 65536) == round(want_alpha * 65536)
+    assert round(beta * 65536) == round(want_beta * 65536)
+
+
+def test_the_tables_hold_gains_in_range_for_a_small_sigma():
+    tables = tracker_tables(DEFAULTS, TrackerParams(sigma_disparity_px=1e-19, max_age=0))
+    assert tables["alpha"].min() >= 0 and tables["alpha"].max() <= 1 << 16
+    assert tables["beta"].max() <= 2 << 16
+
+
+def test_the_unit_equals_the_model_for_a_small_sigma():
+    # A valid TrackerParams (any positive sigma): the tables then hold negative α, which the
+    # unit's unsigned gain field takes as a huge positive one, while the model takes max(α,
+    # START_ALPHA) and so START_ALPHA: their outputs part on the fourth frame.
+    params = TrackerParams(sigma_disparity_px=1e-19, max_age=0)
+    distance = distance_table(DEFAULTS)
+
+    def frame(d, cm=None):
+        return {"found": 1, "fault": 0, "disparity": d, "elapsed": 1,
+                "distance_cm": int(distance[d]) if cm is None else cm}
+
+    inputs = [frame(5), frame(5, 955), frame(5, 948), frame(5, 940), frame(5, 930)]
+    model = FixedTracker(DEFAULTS, params)
+    expected = [model.update(**item)[0] for item in inputs]
+    assert [o for o, _ in run_tracker(DEFAULTS, params, inputs)] == expected

@@ -9,11 +9,13 @@ import pytest
 
 from trinocular.hdl.config import StereoConfig
 from trinocular.hdl.core import StereoCore
+from trinocular.hdl.tables import distance_table
 from trinocular.hdl.tracker import GapTracker, TrackerParams
 from trinocular.sim import api
 from trinocular.sim.flows.export import make_unit, to_verilog
 from trinocular.sim.gateware import verilated
 from trinocular.sim.gateware.core_runner import run_core
+from trinocular.sim.gateware.units import run_tracker
 from trinocular.sim.result import SUPPORT_MAPS, map_dtypes
 from trinocular.sim.scenes.road import SceneSpec, render_scene
 
@@ -259,9 +261,23 @@ def test_the_build_cache_follows_the_environment(monkeypatch, tmp_path):
     # $TRINOCULAR_CACHE, else $XDG_CACHE_HOME/trinocular, else ~/.cache/trinocular.
     monkeypatch.setenv("TRINOCULAR_CACHE", str(tmp_path / "own"))
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
-    assert verilated._cache_root() == tmp_path / "own"
+    assert verilated.cache_root() == tmp_path / "own"
     monkeypatch.delenv("TRINOCULAR_CACHE")
-    assert verilated._cache_root() == tmp_path / "xdg" / "trinocular"
+    assert verilated.cache_root() == tmp_path / "xdg" / "trinocular"
     monkeypatch.delenv("XDG_CACHE_HOME")
     monkeypatch.setenv("HOME", str(tmp_path / "home"))
-    assert verilated._cache_root() == tmp_path / "home" / ".cache" / "trinocular"
+    assert verilated.cache_root() == tmp_path / "home" / ".cache" / "trinocular"
+
+
+# --- the Verilator tracker harness's cycle budget covers long idle gaps ---
+
+def test_verilated_tracker_takes_long_gaps_as_the_amaranth_driver_does():
+    # max_cycles = 64·count + 1000 in tracker_harness.cpp leaves about 3 cycles an input
+    # beyond the 61 of a handshake and its output; idle gaps of up to 255 cycles (gaps = 0.99:
+    # about 99) run out of it. drive.run_tracker takes the same inputs.
+    distance = distance_table(FULL)
+    inputs = [{"found": 1, "fault": 0, "disparity": 10, "distance_cm": int(distance[10]),
+               "elapsed": 1}] * 60
+    want = [o for o, _ in run_tracker(FULL, TrackerParams(), inputs, gaps=0.99)]
+    got = verilated.run_tracker(FULL, TrackerParams(), inputs, gaps=0.99, quiet=True)
+    assert [o for o, _ in got] == want

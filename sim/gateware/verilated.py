@@ -109,7 +109,7 @@ def verilator_command():
     return found
 
 
-def _cache_root():
+def cache_root():
     """``$TRINOCULAR_CACHE``, else ``trinocular`` in ``$XDG_CACHE_HOME`` (``~/.cache``)."""
     if os.environ.get("TRINOCULAR_CACHE"):
         return Path(os.environ["TRINOCULAR_CACHE"])
@@ -180,7 +180,7 @@ def _build(config, design, top, harness_name, what, *, quiet):
     command = verilator_command()
     version = subprocess.run([command, "--version"], capture_output=True, text=True).stdout
     key = _build_key(config, harness + common, version, extra=what)
-    folder = _cache_root() / "verilator" / key[:16]
+    folder = cache_root() / "verilator" / key[:16]
     binary = folder / "harness"
     if binary.exists():
         return binary, False
