@@ -11,6 +11,7 @@ from ...hdl.line_buffer import LineBuffer
 from ...hdl.matcher import Matcher
 from ...hdl.post_filter import PostFilter
 from ...hdl.segment_filter import SegmentFilter
+from ...hdl.streaming_matcher import StreamingMatcher
 from ...hdl.tables import gradient_table
 from ...hdl.thinning import Thinning
 from ...hdl.tracker import GapTracker
@@ -26,6 +27,8 @@ UNITS = {
     "thinning": lambda c: Thinning(c.width, c.height, c.gradient_threshold),
     "segment_filter": lambda c: SegmentFilter(c.width, c.height, c.segment_min_pixels),
     "matcher": Matcher,
+    # The streaming matcher (every disparity each cycle, no frame stores), on its own for now.
+    "streaming_matcher": StreamingMatcher,
     "post_filter": PostFilter,
     # After the post filter, outside the core: the gap tracker (default TrackerParams).
     "tracker": GapTracker,

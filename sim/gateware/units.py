@@ -13,6 +13,7 @@ from ...hdl.core import CAMERAS
 from ...hdl.feature_extractor import FeatureExtractor
 from ...hdl.matcher import Matcher
 from ...hdl.post_filter import PostFilter, histogram_fields
+from ...hdl.streaming_matcher import StreamingMatcher
 from ..result import SUPPORT_MAPS
 from .stimulus import (
     FEATURE_PORTS,
@@ -31,8 +32,8 @@ from .stimulus import (
     stream_put,
 )
 
-__all__ = ["run_window_unit", "run_feature_extractors", "run_matcher", "run_post_filter",
-           "run_tracker"]
+__all__ = ["run_window_unit", "run_feature_extractors", "run_matcher", "run_streaming_matcher",
+           "run_post_filter", "run_tracker"]
 
 
 def run_window_unit(dut, frames, gaps=None):
@@ -196,6 +197,70 @@ def run_matcher(config, frames, *, gaps=0.0, stalls=0.0, seed=0, delays=None):
         taken.append((number, *maps_of(raw, config, layout)))
     span = events["out"][-1] - events["busy"][0] + 1 if events["busy"] else 0
     return taken, len(events["busy"]), span
+
+
+def run_streaming_matcher(config, frames, *, gaps=0.0, stalls=0.0, seed=0, offsets=None,
+                          slot_cycles=0):
+    """Run segment maps through the :class:`~trinocular.hdl.streaming_matcher.StreamingMatcher`.
+
+    ``frames`` as for :func:`run_matcher`. The cameras send their frames back to back, camera
+    ``c`` beginning frame ``n`` in cycle ``n · slot_cycles + offsets[c]`` or as soon as it is
+    through the one before, with ``gaps``; ``o`` is held off on ``stalls`` of the cycles.
+    Returns ``(maps, events)``: ``maps`` a ``(disparity, multi)`` pair per whole frame on ``o``,
+    ``events`` the cycles of every transfer on ``o`` (``"out"``), of every cycle a camera sent a
+    pixel (``"sent"``) and of every ``overflow`` and ``skew`` pulse, and the pixel count of
+    every frame on ``o`` (``"lengths"``; from ``first`` to the next).
+    """
+    dut = StreamingMatcher(config)
+    pixels = config.width * config.height
+    layout_in = dut.left.payload.shape()
+    layout = dut.o.payload.shape()
+    first_of = field_reader(layout, "first")
+    offsets = offsets or {}
+    # Every pixel is out long before this, unless the unit hangs.
+    budget = int((len(frames) * (max(pixels, slot_cycles) + pixels) +
+                  max(offsets.values(), default=0)) * 5 / (1 - stalls)) + 1000
+    log = []
+    events = {"out": [], "overflow": [], "skew": [], "sent": []}
+    clock = [0]
+    sent = []
+
+    async def consumer(ctx):
+        pattern = ready_pattern(stalls, seed).tolist()
+        ctx.set(dut.o.ready, pattern[0])
+        async for _, _, valid, ready, raw, overflow, skew, *inputs in ctx.tick().sample(
+                dut.o.valid, dut.o.ready, dut.o.payload.as_value(), dut.overflow, dut.skew,
+                *(getattr(dut, camera).valid for camera in CAMERAS)):
+            for name, pulse in (("overflow", overflow), ("skew", skew)):
+                if pulse:
+                    events[name].append(clock[0])
+            if any(inputs):
+                events["sent"].append(clock[0])
+            if valid and ready:
+                events["out"].append(clock[0])
+                if first_of(raw) or not log:
+                    log.append([])
+                log[-1].append(raw)
+            clock[0] += 1
+            if clock[0] > budget:
+                raise RuntimeError(f"the streaming matcher did not finish within {budget} cycles")
+            ctx.set(dut.o.ready, pattern[clock[0] % len(pattern)])
+
+    async def finisher_(ctx):
+        # Done once every camera is through and `o` has been quiet for longer than a pixel
+        # takes to cross the unit (pixels lost to an overflow never come).
+        quiet = 2 * (dut.delay + dut.latency) + 16
+        while len(sent) < len(CAMERAS) or clock[0] - max(events["out"], default=0) < quiet:
+            await ctx.tick()
+
+    cameras = [camera_producer(getattr(dut, camera),
+                               [raster(packed_edges(frame[camera]), layout_in) for frame in frames],
+                               k, gaps=gaps, seed=seed, sent=sent,
+                               slots=lambda n, c=camera: n * slot_cycles + offsets.get(c, 0))
+               for k, camera in enumerate(CAMERAS)]
+    simulate(dut, *cameras, finisher_, background=[consumer])
+    events["lengths"] = [len(raw) for raw in log]
+    return [maps_of(raw, config, layout) for raw in log if len(raw) == pixels], events
 
 
 def run_post_filter(config, disparities):

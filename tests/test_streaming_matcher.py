@@ -1,0 +1,136 @@
+"""StreamingMatcher: every disparity in the same cycle, frame by frame equal to the model's
+match() on every D and M map, at one pixel per clock, with gaps, skew and back-pressure."""
+
+import numpy as np
+import pytest
+
+from trinocular.hdl.config import StereoConfig
+from trinocular.hdl.streaming_matcher import (
+    StreamingMatcher,
+    alignment_depth,
+    step_offsets,
+    tree_stages,
+)
+from trinocular.sim import model
+from trinocular.sim.gateware.units import run_streaming_matcher
+
+from conftest import SMALL, SMALL_PAPER
+from helpers import CAMERAS, call
+
+WIDE = StereoConfig.preset("paper", width=64, height=32, max_disparity=12)
+
+
+def random_frame(config, rng, density):
+    return {camera: (rng.random((config.height, config.width)) < density,
+                     rng.random((config.height, config.width)) < density)
+            for camera in CAMERAS}
+
+
+def assert_maps_equal_the_model(config, frames, maps):
+    assert len(maps) == len(frames)
+    for n, (frame, (disparity, multi)) in enumerate(zip(frames, maps), 1):
+        ref_d, ref_m = model.match(frame["right"], frame["center"], frame["left"], config)
+        np.testing.assert_array_equal(disparity, ref_d, err_msg=f"frame {n} D")
+        np.testing.assert_array_equal(multi, ref_m, err_msg=f"frame {n} M")
+
+
+CONFIGS = [SMALL_PAPER, SMALL, WIDE, WIDE.replace(half_disparities=True),
+           SMALL_PAPER.replace(max_disparity=0, min_disparity=0),
+           SMALL_PAPER.replace(max_disparity=1, min_disparity=0),
+           StereoConfig.preset("paper", width=12, height=8, max_disparity=5)]
+IDS = ["32x24-paper", "32x24-half", "64x32-paper", "64x32-half", "dmax0", "dmax1", "12x8-dmax5"]
+
+
+@pytest.mark.parametrize("config", CONFIGS, ids=IDS)
+def test_equals_the_model_on_random_edges(config):
+    rng = np.random.default_rng(config.width + config.max_step)
+    frames = [random_frame(config, rng, density) for density in (0.2, 0.45, 0.7)]
+    maps, events = run_streaming_matcher(config, frames)
+    assert_maps_equal_the_model(config, frames, maps)
+    assert any(m.any() for _, m in maps) or config.max_step == 0
+    assert not events["overflow"] and not events["skew"]
+
+
+@pytest.mark.parametrize("config", [SMALL, WIDE], ids=["32x24-half", "64x32-paper"])
+def test_back_to_back_frames_at_one_pixel_per_clock(config):
+    # No gaps and no pause between frames: a frame's pixels leave at the cameras' pace,
+    # one a cycle, and the last frame's without another behind it.
+    rng = np.random.default_rng(7)
+    frames = [random_frame(config, rng, 0.3) for _ in range(3)]
+    maps, events = run_streaming_matcher(config, frames)
+    assert_maps_equal_the_model(config, frames, maps)
+    out = np.array(events["out"])
+    assert (np.diff(out) == 1).all()                  # not one cycle lost in 3 frames
+    dut = StreamingMatcher(config)
+    # The last pixel's result: delay empty positions, each a cycle, then the pipeline.
+    first_sent = events["sent"][0]
+    assert out[0] - first_sent == 2 + dut.delay + dut.latency
+    assert out[-1] - events["sent"][-1] == 2 + dut.delay + dut.latency
+
+
+@pytest.mark.parametrize("gaps,stalls", [(0.3, 0.0), (0.0, 0.1), (0.4, 0.3)])
+def test_gaps_skew_and_back_pressure(gaps, stalls):
+    config = SMALL
+    rng = np.random.default_rng(int(10 * gaps + 100 * stalls))
+    frames = [random_frame(config, rng, 0.35) for _ in range(3)]
+    # The right camera starts 40 cycles after the left, the centre 17; a frame every slot.
+    slot = 2 * config.width * config.height
+    maps, events = run_streaming_matcher(config, frames, gaps=gaps, stalls=stalls, seed=3,
+                                         offsets={"center": 17, "right": 40}, slot_cycles=slot)
+    assert_maps_equal_the_model(config, frames, maps)
+    assert not events["overflow"] and not events["skew"]
+
+
+def test_back_pressure_beyond_the_fifo_is_flagged():
+    # Back-to-back frames and `o` held off on half the cycles: the FIFOs fill and overflow,
+    # pixels are lost, and the frames on `o` come out short.
+    config = SMALL_PAPER
+    rng = np.random.default_rng(1)
+    frames = [random_frame(config, rng, 0.3) for _ in range(2)]
+    maps, events = run_streaming_matcher(config, frames, stalls=0.5)
+    assert events["overflow"]
+    assert sum(events["lengths"]) < 2 * config.width * config.height
+
+
+def test_skew_within_the_fifo_is_absorbed_and_beyond_it_flagged():
+    config = SMALL_PAPER
+    rng = np.random.default_rng(2)
+    frames = [random_frame(config, rng, 0.3) for _ in range(2)]
+    depth = alignment_depth(config)
+    # The left camera starts as late as the FIFOs allow (their two cycles of latency aside):
+    # nothing lost, every map right.
+    maps, events = run_streaming_matcher(config, frames, offsets={"left": depth - 4})
+    assert_maps_equal_the_model(config, frames, maps)
+    assert not events["overflow"] and not events["skew"]
+    # Half a frame late: the others' FIFOs overflow, and the left camera's first pixel meets
+    # their later ones.
+    pixels = config.width * config.height
+    _, events = run_streaming_matcher(config, frames, offsets={"left": pixels // 2})
+    assert events["overflow"] and events["skew"]
+
+
+def test_offsets_and_stages():
+    assert [step_offsets(SMALL_PAPER, s) for s in range(4)] == [(0, 0), (1, 1), (2, 2), (3, 3)]
+    assert [step_offsets(SMALL, s) for s in range(5)] == [(0, 0), (0, 1), (1, 1), (1, 2), (2, 2)]
+    for s in range(SMALL.disparities):
+        assert step_offsets(SMALL, s) == model.side_offsets(s, SMALL)
+    assert tree_stages(SMALL_PAPER.replace(max_disparity=0, min_disparity=0)) == 0
+    assert tree_stages(StereoConfig.preset("paper")) == 4        # 97 steps: 7 levels
+    assert tree_stages(StereoConfig()) == 4                      # 193 steps: 8 levels
+    assert alignment_depth(SMALL) == SMALL.max_camera_skew + SMALL.width + 2
+    dut = StreamingMatcher(StereoConfig())
+    assert dut.delay == 96 and dut.latency == 8
+
+
+def test_config_is_checked():
+    with pytest.raises(TypeError, match="StereoConfig"):
+        StreamingMatcher({"width": 32})
+
+
+def test_the_command_writes_its_verilog(tmp_path, capsys):
+    out = tmp_path / "sm.v"
+    status, _, err = call(capsys, "verilog", "--unit", "streaming_matcher", "--width", "32",
+                          "--height", "24", "--max-disparity", "8", "-o", out)
+    assert status == 0, err
+    text = out.read_text()
+    assert "module trinocular_streaming_matcher" in text and "overflow" in text
