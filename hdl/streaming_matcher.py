@@ -13,7 +13,7 @@ from amaranth.lib import data, fifo, stream, wiring
 from amaranth.lib.wiring import In, Out
 
 from .config import require_config
-from .matcher import match_layout
+from .matcher import CAMERA_FLAGS, FRAME_BITS, match_layout
 from .raster import EDGE_LAYOUT, input_layout, raster_signature
 
 __all__ = ["StreamingMatcher", "step_offsets", "alignment_depth", "tree_stages"]
@@ -110,10 +110,30 @@ class StreamingMatcher(wiring.Component):
         Always ready.
     o : Out(stream of :func:`~trinocular.hdl.matcher.match_layout`)
         D / V / M of every pixel, in raster order; back-pressure allowed.
-    overflow : Out(1)
-        A camera's pixel was lost: its FIFO was full (one cycle, the cycle after).
+    ready : Out(1)
+        Always high: every frame the cameras send is matched.
+    frame : Out(8)
+        Number of the frame whose map is on ``o`` (or was last): its start's, see ``started``.
+    busy : Out(1)
+        A position moved into the gates this cycle.
+    hold : In(1)
+        Ignored (the paper matcher's; here back-pressure on ``o`` holds the pipeline).
+    idle : Out(1)
+        Nothing in flight: the FIFOs and the pipeline are empty, every result is out.
+    stray : In(:data:`~trinocular.hdl.matcher.CAMERA_FLAGS`)
+        A camera sent pixels outside any frame: the frame being taken is spoilt.
+    fault : Out(1)
+        The frame whose pixels are on ``o`` is spoilt (a pixel lost to ``overflow``, ``skew``
+        or ``stray`` while it was taken, or between it and the frame before); final by its
+        last pixel.
     skew : Out(1)
         Pixels taken together disagree on ``first`` (one cycle, registered).
+    overflow : Out(1)
+        A camera's pixel was lost: its FIFO was full (one cycle, the cycle after).
+    new_frame : Out(1)
+        A frame starts on the cameras: the first of its three ``first`` pixels (one cycle).
+    started : Out(8)
+        Frames started since reset (the number of the newest), modulo 256.
 
     Raises
     ------
@@ -129,8 +149,17 @@ class StreamingMatcher(wiring.Component):
             "center": segments,
             "right": segments,
             "o": Out(stream.Signature(match_layout(config))),
-            "overflow": Out(1),
+            "ready": Out(1),
+            "frame": Out(FRAME_BITS),
+            "busy": Out(1),
+            "hold": In(1),
+            "idle": Out(1),
+            "stray": In(CAMERA_FLAGS),
+            "fault": Out(1),
             "skew": Out(1),
+            "overflow": Out(1),
+            "new_frame": Out(1),
+            "started": Out(FRAME_BITS),
         })
 
     @property
@@ -256,6 +285,7 @@ class StreamingMatcher(wiring.Component):
         # --- registered hits, then the first-hit / multi tree (§4.3: the nearest wins) ---
         node = data.StructLayout({"any": 1, "multi": 1, "step": range(config.disparities)})
         stage_valid = Signal()
+        pipeline_valid = [stage_valid]
         stage_first = Signal()
         level = [Signal(node, name=f"hit_{s}") for s in range(config.disparities)]
         with m.If(en):
@@ -285,6 +315,7 @@ class StreamingMatcher(wiring.Component):
                     m.d.sync += [r.eq(v) for r, v in zip(registered, level)]
                     m.d.sync += [valid.eq(stage_valid), starts.eq(stage_first)]
                 level, stage_valid, stage_first = registered, valid, starts
+                pipeline_valid.append(valid)
 
         # --- the output register ---
         result = level[0]
@@ -295,4 +326,45 @@ class StreamingMatcher(wiring.Component):
                          self.o.payload.multi.eq(result.multi),
                          self.o.payload.first.eq(stage_first)]
         m.d.comb += self.o.valid.eq(out_valid)
+
+        # --- frame numbers: a frame starts with the first camera to send its `first` ---
+        m.d.comb += [self.ready.eq(1), self.busy.eq(advance)]
+        counts = {camera: Signal(FRAME_BITS, name=f"{camera}_starts") for camera in CAMERAS}
+        starting = [getattr(self, camera).valid & getattr(self, camera).payload.first
+                    for camera in CAMERAS]
+        leads = Cat(*(start & (counts[camera] == self.started)
+                      for camera, start in zip(CAMERAS, starting))).any()
+        m.d.comb += self.new_frame.eq(leads)
+        with m.If(leads):
+            m.d.sync += self.started.eq(self.started + 1)
+        for camera, start in zip(CAMERAS, starting):
+            with m.If(start):
+                m.d.sync += counts[camera].eq(counts[camera] + 1)
+        # The centre's count at the join numbers the frame taken; a frame's first result
+        # reaches `o` long before the next frame's first pixel is taken (a frame is longer
+        # than the pipeline), so one register carries the number down.
+        joined = Signal(FRAME_BITS)
+        with m.If(take & firsts["center"]):
+            m.d.sync += joined.eq(joined + 1)
+        with m.If(self.o.valid & self.o.ready & self.o.payload.first):
+            m.d.sync += self.frame.eq(joined)
+
+        # --- faults: what spoils the frame being taken, final once its last pixel is taken ---
+        spoiling = self.overflow | self.skew | (Value.cast(self.stray) != 0)
+        spoilt = Signal()            # the frame being taken (or the next, between frames)
+        spoilt_last = Signal()       # the frame whose last pixel was taken last
+        done_taking = Signal()       # the frame on `o` has all its pixels taken
+        with m.If(take & (index == pixels - 1)):
+            m.d.sync += [spoilt_last.eq(spoilt | spoiling), spoilt.eq(spoiling),
+                         done_taking.eq(1)]
+        with m.Else():
+            with m.If(spoiling):
+                m.d.sync += spoilt.eq(1)
+            with m.If(self.o.valid & self.o.ready & self.o.payload.first):
+                m.d.sync += done_taking.eq(0)
+        m.d.comb += self.fault.eq(Mux(done_taking, spoilt_last, spoilt))
+
+        stages_empty = ~Cat(held, fresh, *pipeline_valid, out_valid).any()
+        fifos_empty = Cat(*(q.level == 0 for q in heads.values())).all()
+        m.d.comb += self.idle.eq(fifos_empty & stages_empty & between & (to_flush == 0))
         return m

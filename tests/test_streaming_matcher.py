@@ -49,6 +49,8 @@ def test_equals_the_model_on_random_edges(config):
     assert_maps_equal_the_model(config, frames, maps)
     assert any(m.any() for _, m in maps) or config.max_step == 0
     assert not events["overflow"] and not events["skew"]
+    assert events["frames"] == [(1, False), (2, False), (3, False)]
+    assert events["new_frame"] == [1, 2, 3]
 
 
 @pytest.mark.parametrize("config", [SMALL, WIDE], ids=["32x24-half", "64x32-paper"])
@@ -79,6 +81,15 @@ def test_gaps_skew_and_back_pressure(gaps, stalls):
                                          offsets={"center": 17, "right": 40}, slot_cycles=slot)
     assert_maps_equal_the_model(config, frames, maps)
     assert not events["overflow"] and not events["skew"]
+    assert events["frames"] == [(1, False), (2, False), (3, False)]
+    # Idle between frames and after the last result, never while a frame is in flight
+    # (from the cycle after its first pixel is sent to its last result).
+    pixels = config.width * config.height
+    out = events["out"]
+    flights = [(min(c for c in events["sent"] if c >= k * slot) + 1,
+                out[(k + 1) * pixels - 1]) for k in range(len(frames))]
+    assert not [c for c in events["idle"] if any(a <= c <= b for a, b in flights)]
+    assert events["idle"][-1] > out[-1]
 
 
 def test_back_pressure_beyond_the_fifo_is_flagged():
@@ -90,6 +101,7 @@ def test_back_pressure_beyond_the_fifo_is_flagged():
     maps, events = run_streaming_matcher(config, frames, stalls=0.5)
     assert events["overflow"]
     assert sum(events["lengths"]) < 2 * config.width * config.height
+    assert all(fault for _, fault in events["frames"])
 
 
 def test_skew_within_the_fifo_is_absorbed_and_beyond_it_flagged():

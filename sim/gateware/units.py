@@ -209,7 +209,9 @@ def run_streaming_matcher(config, frames, *, gaps=0.0, stalls=0.0, seed=0, offse
     Returns ``(maps, events)``: ``maps`` a ``(disparity, multi)`` pair per whole frame on ``o``,
     ``events`` the cycles of every transfer on ``o`` (``"out"``), of every cycle a camera sent a
     pixel (``"sent"``) and of every ``overflow`` and ``skew`` pulse, and the pixel count of
-    every frame on ``o`` (``"lengths"``; from ``first`` to the next).
+    every frame on ``o`` (``"lengths"``; from ``first`` to the next); ``"frames"`` the
+    ``(frame, fault)`` of every whole frame at its last pixel, ``"new_frame"`` the number of
+    every frame start (``started`` after the pulse), ``"idle"`` the cycles ``idle`` was high.
     """
     dut = StreamingMatcher(config)
     pixels = config.width * config.height
@@ -221,19 +223,26 @@ def run_streaming_matcher(config, frames, *, gaps=0.0, stalls=0.0, seed=0, offse
     budget = int((len(frames) * (max(pixels, slot_cycles) + pixels) +
                   max(offsets.values(), default=0)) * 5 / (1 - stalls)) + 1000
     log = []
-    events = {"out": [], "overflow": [], "skew": [], "sent": []}
+    events = {"out": [], "overflow": [], "skew": [], "sent": [], "new_frame": [], "idle": [],
+              "frames": []}
     clock = [0]
     sent = []
 
     async def consumer(ctx):
         pattern = ready_pattern(stalls, seed).tolist()
         ctx.set(dut.o.ready, pattern[0])
-        async for _, _, valid, ready, raw, overflow, skew, *inputs in ctx.tick().sample(
-                dut.o.valid, dut.o.ready, dut.o.payload.as_value(), dut.overflow, dut.skew,
-                *(getattr(dut, camera).valid for camera in CAMERAS)):
+        async for _, _, valid, ready, raw, number, fault, overflow, skew, new, started, idle, \
+                *inputs in ctx.tick().sample(
+                    dut.o.valid, dut.o.ready, dut.o.payload.as_value(), dut.frame, dut.fault,
+                    dut.overflow, dut.skew, dut.new_frame, dut.started, dut.idle,
+                    *(getattr(dut, camera).valid for camera in CAMERAS)):
             for name, pulse in (("overflow", overflow), ("skew", skew)):
                 if pulse:
                     events[name].append(clock[0])
+            if new:
+                events["new_frame"].append(started + 1)
+            if idle:
+                events["idle"].append(clock[0])
             if any(inputs):
                 events["sent"].append(clock[0])
             if valid and ready:
@@ -241,6 +250,8 @@ def run_streaming_matcher(config, frames, *, gaps=0.0, stalls=0.0, seed=0, offse
                 if first_of(raw) or not log:
                     log.append([])
                 log[-1].append(raw)
+                if len(log[-1]) == pixels:
+                    events["frames"].append((number, bool(fault)))
             clock[0] += 1
             if clock[0] > budget:
                 raise RuntimeError(f"the streaming matcher did not finish within {budget} cycles")
