@@ -1,10 +1,11 @@
 """Stereo matching: feature storage, centre widening, the AND3 gates, D / V / M (§4.3, figure 1)."""
 
-from amaranth.hdl import Cat, Elaboratable, Module, Mux, Signal
+from amaranth.hdl import Cat, Module, Mux, Signal
 from amaranth.lib import data, memory, stream, wiring
 from amaranth.lib.wiring import In, Out
 
 from .config import require_config
+from .frame_store import FrameStore
 from .memories import NO_COLLISIONS, read_value
 from .raster import EDGE_LAYOUT, input_layout, raster_signature
 
@@ -102,204 +103,6 @@ def _first_hit(hits, disparities):
     any_a, two_a, first_a = _first_hit(hits[:half], disparities[:half])
     any_b, two_b, first_b = _first_hit(hits[half:], disparities[half:])
     return any_a | any_b, two_a | two_b | (any_a & any_b), Mux(any_a, first_a, first_b)
-
-
-class _WordRead:
-    """A read of all lanes of a store's word: ``addr``, ``en`` in; ``data`` out (next cycle).
-
-    ``data`` is the block RAM's output register: held while ``en`` is low, not reset.
-    """
-
-    def __init__(self, depth, word):
-        self.addr = Signal(range(depth))
-        self.en = Signal(init=1)
-        self.data = Signal(word, reset_less=True)
-
-
-class _WordWrite:
-    """A write into a store's word: ``addr``, ``data``, and ``en`` with a bit per lane."""
-
-    def __init__(self, depth, word):
-        self.addr = Signal(range(depth))
-        self.data = Signal(word)
-        self.en = Signal(word.length)
-
-
-class _Store(Elaboratable):
-    """One camera's segment bits of one frame, as words of ``lanes`` rows × 2 polarities.
-
-    Word ``g · W + x`` holds rows ``g · lanes … g · lanes + lanes − 1`` of column ``x``. The
-    camera's raster stream is written one pixel at a time (one lane of a word). With ``widen``,
-    the stored value is the centre's widened ``C'(y, x) = C(y, x−1) | C(y, x) | C(y, x+1)``:
-    pixel ``x`` writes column ``x − 1``, and the last column of a row is written in the cycle
-    after the row's last pixel, when the port is free (the next pixel, if any, is in column 0
-    and writes nothing).
-
-    A frame being captured is *spoilt* if a ``first`` cuts it short, if the camera sends
-    stray pixels (``stray``) before its last pixel is in, or if the other cameras have begun
-    the next frame and this one has not (``end``): ``spoilt`` is high for that cycle.
-    A frame cut short counts as delivered whole (its missing groups hold whatever an older
-    frame left there), so that the matching of a frame taken always ends.
-    """
-
-    def __init__(self, config, widen, read_ports, gated=False):
-        self._config = config
-        self._widen = widen
-        self._read_ports = read_ports
-        self._gated = gated
-        groups = config.height // config.lanes
-        self.word = data.ArrayLayout(EDGE_LAYOUT, config.lanes)
-        self.depth = groups * config.width
-        self.i = raster_signature(input_layout(EDGE_LAYOUT)).flip().create()
-        self.capture = Signal()      # in: take the frame that starts now (its `first` pixel)
-        self.abort = Signal()        # in: stop taking the frame being taken
-        # With `gated`: writes go only to groups below `limit` (the ones the matcher is
-        # through with), and a frame's first pixel (group 0) only with `first_ok`; a pixel for
-        # another group is not written, the frame is given up and `blocked` is high.
-        self.limit = Signal(range(groups + 1), init=groups)  # in
-        self.first_ok = Signal(init=1)   # in
-        self.blocked = Signal()      # out
-        self.stray = Signal()        # in: the camera sent a pixel outside any frame
-        self.end = Signal()          # in: the camera missed the next frame's start
-        self.spoilt = Signal()       # out: the frame being captured is cut short or too long
-        self.groups = Signal(range(groups + 1))  # out: complete groups of the captured frame
-        # One memory per lane (row of the group), all addressed alike: each is a whole block
-        # RAM of 2-bit words at 256 × 256 (8192 × 2), so none needs an output multiplexer.
-        self.memories = [memory.Memory(shape=EDGE_LAYOUT, depth=self.depth, init=[],
-                                       attrs=NO_COLLISIONS)
-                         for _ in range(config.lanes)]
-        self.reads = [_WordRead(self.depth, self.word) for _ in range(read_ports)]
-
-    def elaborate(self, platform):
-        m = Module()
-        c = self._config
-        width, lanes = c.width, c.lanes
-        read_ports = []
-        for lane, lane_memory in enumerate(self.memories):
-            m.submodules[f"lane_{lane}"] = lane_memory
-            for read in self.reads:
-                port = lane_memory.read_port(domain="comb")
-                m.d.comb += port.addr.eq(read.addr)
-                read_ports.append((lane, read, port))
-        # The write of one pixel: one lane's memory (`en` has a bit per lane).
-        write = _WordWrite(self.depth, self.word)
-        write_ports = []
-        for lane, lane_memory in enumerate(self.memories):
-            port = lane_memory.write_port()
-            m.d.comb += [port.addr.eq(write.addr), port.data.eq(write.data[lane]),
-                         port.en.eq(write.en[lane])]
-            write_ports.append(port)
-        for lane, read, port in read_ports:
-            with m.If(read.en):
-                m.d.sync += read.data[lane].eq(read_value(port, write_ports[lane]))
-
-        x = Signal(range(width))
-        lane = Signal(range(lanes))
-        base = Signal(range(self.depth + width))  # g · W of the current row
-        capturing = Signal()
-        pixel = self.i.payload.data
-        # Writes go through one register stage (`write` is driven from `sync`), and so does
-        # the count of complete groups, which must not run ahead of the memory.
-        w_addr = Signal.like(write.addr)
-        w_data = Signal.like(write.data)
-        w_en = Signal.like(write.en)
-        w_ends_group = Signal()
-        group_written = Signal()
-        m.d.sync += [write.addr.eq(w_addr), write.data.eq(w_data), write.en.eq(w_en),
-                     group_written.eq(w_ends_group)]
-        # A group of the frame before may be counted up to two cycles after a new frame's
-        # first pixel (the centre's last column is written a cycle late): such a count is
-        # the old frame's and is left out (a new frame's first group takes far longer).
-        stale = Signal(range(3))
-        with m.If(stale != 0):
-            m.d.sync += stale.eq(stale - 1)
-        with m.If(group_written & (stale == 0)):
-            m.d.sync += self.groups.eq(self.groups + 1)
-        groups = c.height // lanes
-        group_index = Signal(range(groups + 1))  # of the next pixel
-        starting = self.i.valid & self.i.payload.first
-        incomplete = capturing & (group_index != groups)
-        m.d.comb += self.spoilt.eq(incomplete & (starting | self.stray | self.end))
-        with m.If(self.i.valid):
-            with m.If(self.i.payload.first):
-                m.d.sync += [x.eq(1), lane.eq(0), base.eq(0), group_index.eq(0),
-                             capturing.eq(self.capture)]
-                with m.If(self.capture):
-                    m.d.sync += [self.groups.eq(0), stale.eq(2)]
-            with m.Elif(x == width - 1):
-                m.d.sync += [x.eq(0), lane.eq(Mux(lane == lanes - 1, 0, lane + 1))]
-                with m.If(lane == lanes - 1):
-                    m.d.sync += [base.eq(base + width), group_index.eq(group_index + 1)]
-            with m.Else():
-                m.d.sync += x.eq(x + 1)
-        # The frame being captured is over before its end: cut short by a `first` that is not
-        # captured (a captured one begins a frame of its own), or the other cameras have begun
-        # the next frame and this one has not (a camera that stops mid-frame must not stop the
-        # matcher). The rest of it will not come: it counts as delivered whole.
-        over = Signal()
-        m.d.comb += over.eq(incomplete & Mux(starting, ~self.capture, self.end))
-        with m.If(over):
-            m.d.sync += [self.groups.eq(groups), stale.eq(2), capturing.eq(0)]
-        # Position of the incoming pixel (the registers hold the next one's, except at `first`).
-        px = Mux(self.i.payload.first, 0, x)
-        plane = Mux(self.i.payload.first, 0, lane)
-        pbase = Mux(self.i.payload.first, 0, base)
-        offered = self.i.valid & Mux(self.i.payload.first, self.capture, capturing)
-        taking = Signal()
-        if self._gated:
-            allowed = Mux(self.i.payload.first, self.first_ok, group_index < self.limit)
-            m.d.comb += [taking.eq(offered & allowed), self.blocked.eq(offered & ~allowed)]
-        else:
-            m.d.comb += taking.eq(offered)
-        with m.If(self.abort | self.blocked):
-            m.d.sync += capturing.eq(0)
-        row_end = Signal()  # the incoming pixel ends a row, and so perhaps a group
-        m.d.comb += row_end.eq(taking & (px == width - 1))
-
-        if not self._widen:
-            m.d.comb += [
-                w_addr.eq(pbase + px),
-                w_data.eq(Cat(*[pixel] * lanes)),
-                w_en.eq(Mux(taking, 1 << plane, 0)),
-                w_ends_group.eq(row_end & (plane == lanes - 1)),
-            ]
-            return m
-
-        # Widening on write: C(x−2), C(x−1) of this row in registers.
-        before_1 = Signal(EDGE_LAYOUT)
-        before_2 = Signal(EDGE_LAYOUT)
-        with m.If(taking):
-            m.d.sync += [before_1.eq(Mux(px == width - 1, 0, pixel)),
-                         before_2.eq(Mux(px == width - 1, 0, before_1))]
-        widened = Signal(EDGE_LAYOUT)
-        m.d.comb += widened.eq(before_2.as_value() | before_1.as_value() | pixel.as_value())
-        pending = Signal()            # C'(y, W−1) is still to be written, from these:
-        pending_value = Signal(EDGE_LAYOUT)
-        pending_addr = Signal.like(write.addr)
-        pending_lane = Signal(range(lanes))
-        pending_ends_group = Signal()
-        m.d.sync += pending.eq(row_end)
-        with m.If(row_end):
-            m.d.sync += [
-                pending_value.eq(before_1.as_value() | pixel.as_value()),
-                pending_addr.eq(pbase + px),
-                pending_lane.eq(plane),
-                pending_ends_group.eq(plane == lanes - 1),
-            ]
-        with m.If(pending):
-            m.d.comb += [
-                w_addr.eq(pending_addr),
-                w_data.eq(Cat(*[pending_value] * lanes)),
-                w_en.eq(1 << pending_lane),
-                w_ends_group.eq(pending_ends_group),
-            ]
-        with m.Else():
-            m.d.comb += [
-                w_addr.eq(pbase + px - 1),
-                w_data.eq(Cat(*[widened] * lanes)),
-                w_en.eq(Mux(taking & (px != 0), 1 << plane, 0)),
-            ]
-        return m
 
 
 class Matcher(wiring.Component):
@@ -466,9 +269,9 @@ class Matcher(wiring.Component):
         d_shape = layout["disparity"].shape
 
         stores = {
-            "left": _Store(c, widen=False, read_ports=p, gated=c.overlap_frames),
-            "center": _Store(c, widen=True, read_ports=1, gated=c.overlap_frames),
-            "right": _Store(c, widen=False, read_ports=p, gated=c.overlap_frames),
+            "left": FrameStore(c, widen=False, read_ports=p, gated=c.overlap_frames),
+            "center": FrameStore(c, widen=True, read_ports=1, gated=c.overlap_frames),
+            "right": FrameStore(c, widen=False, read_ports=p, gated=c.overlap_frames),
         }
         # The segment streams (and `stray`) are registered on the way in, so that the frame
         # control below starts from flip-flops, not from the feature extractors' logic.
@@ -555,8 +358,8 @@ class Matcher(wiring.Component):
         # and the next cycle's `go` must see its own count (else its group 0 would be
         # read in that cycle, whether or not it has arrived).
         available = Signal(range(groups + 1))
-        gl, gc, gr = (Mux(behind[n] & running, groups, stores[n].groups) if overlap
-                      else stores[n].groups
+        gl, gc, gr = (Mux(behind[n] & running, groups, stores[n].delivered) if overlap
+                      else stores[n].delivered
                       for n in ("left", "center", "right"))
         m.d.sync += available.eq(Mux(gl < gc, Mux(gl < gr, gl, gr), Mux(gc < gr, gc, gr)))
         if overlap:
@@ -714,9 +517,9 @@ class Matcher(wiring.Component):
         m.d.comb += go.eq((group < available) & ~full.bit_select(bank, 1))
         m.d.comb += self.busy.eq(go)
 
-        reads_r = stores["right"].reads
-        reads_l = stores["left"].reads
-        read_c = stores["center"].reads[0]
+        reads_r = stores["right"].read
+        reads_l = stores["left"].read
+        read_c = stores["center"].read[0]
         disparities = [Signal(range(-p, top_step + 1), name=f"d_{j}") for j in range(p)]
         m.d.comb += [d.eq(Cat(top, 0).as_signed() - j) for j, d in enumerate(disparities)]
         # The offsets of each step (model.side_offsets): R(x − a), L(x + b).
