@@ -1,5 +1,7 @@
 """Post filtering: histogram of D, ±w window, threshold, nearest peak, distance (§4.1, fig. 2)."""
 
+from types import SimpleNamespace
+
 from amaranth.hdl import Cat, Module, Mux, Signal
 from amaranth.lib import data, memory, stream, wiring
 from amaranth.lib.wiring import In, Out
@@ -149,37 +151,114 @@ class PostFilter(wiring.Component):
     def elaborate(self, platform):
         m = Module()
         c = self._config
-        width, height = c.width, c.height
-        # Bins are disparity steps: Dmax and min_disparity in steps (StereoConfig.max_step).
-        dmax, dmin, w = c.max_step, c.min_step, c.histogram_window
-        count_shape = range(width * height + 1)
-        x0, y0, x1, y1 = c.roi_box
+        ports = self._tables(m)
+        count = self._count(m, ports)
+        scan = self._scan_registers()
+        # Each read port's address is one register in every state, so that no multiplexer
+        # stands between the state and the bins (193 of them in LUT RAM with half disparities:
+        # the read is the longest path): scan_add reads `j` (the bin added while scanning,
+        # the bin read out after), scan_sub `far`, scan_key `d0` (the key while scanning, the
+        # bin probed while locating).
+        m.d.comb += [ports.scan_add.addr.eq(scan.j), ports.scan_sub.addr.eq(scan.far),
+                     ports.scan_key.addr.eq(scan.d0)]
+        bin_out = Signal()                       # read-out: scan_add is reading a bin
+        bin_out_first = Signal()
+        m.d.sync += [self.done.eq(0), bin_out.eq(0), self.histogram.valid.eq(bin_out),
+                     self.histogram.payload.first.eq(bin_out_first)]
+        with m.If(bin_out):
+            m.d.sync += [self.histogram.payload[name].eq(ports.scan_add.data[name])
+                         for name in histogram_fields(c)]
+        write, dmax = ports.write, c.max_step
+        with m.FSM():
+            with m.State("CLEAR"):
+                # After a reset the bins may hold part of a frame (memories keep their
+                # contents): they are cleared first, one a cycle.
+                m.d.comb += [self.clearing.eq(1),
+                             write.addr.eq(scan.readout), write.data.eq(0), write.en.eq(1)]
+                m.d.sync += scan.readout.eq(scan.readout + 1)
+                with m.If(scan.readout == dmax):
+                    m.next = "COUNT"
 
-        geometry = c.geometry_check
+            with m.State("COUNT"):
+                m.d.comb += [write.addr.eq(count.d), write.data.eq(count.next),
+                             write.en.eq(count.counted)]
+                with m.If(count.last):
+                    self._start_scan(m, scan)
+                    m.next = "SCAN"
+
+            with m.State("SCAN"):
+                m.d.comb += self.busy.eq(1)
+                self._scan(m, ports, scan)
+
+            with m.State("LOCATE"):
+                m.d.comb += self.busy.eq(1)
+                self._locate(m, ports, scan)
+
+            with m.State("RESULT"):
+                m.d.comb += [self.busy.eq(1), ports.distance.addr.eq(scan.best)]
+                m.d.sync += [
+                    self.result.nearest_disparity.eq(Mux(scan.found, scan.best, 0)),
+                    self.result.found.eq(scan.found),
+                    self.result.peak_count.eq(Mux(scan.found, scan.peak_count, 0)),
+                    self.result.distance_cm.eq(Mux(scan.found, ports.distance.data, 0)),
+                    self.done.eq(1),
+                    scan.readout.eq(0),
+                    scan.j.eq(0),
+                    scan.d0.eq(0),
+                ]
+                m.next = "READOUT"
+
+            with m.State("READOUT"):
+                # Each bin is read (scan_add, synchronous) and cleared in the same cycle; its
+                # count leaves on `histogram` two cycles later.
+                m.d.comb += [self.busy.eq(1),
+                             write.addr.eq(scan.readout), write.data.eq(0), write.en.eq(1)]
+                m.d.sync += [bin_out.eq(1), bin_out_first.eq(scan.readout == 0),
+                             scan.readout.eq(scan.readout + 1), scan.j.eq(scan.j + 1),
+                             scan.d0.eq(scan.d0 + 1)]
+                with m.If(scan.readout == dmax):
+                    m.next = "COUNT"
+        return m
+
+    def _tables(self, m):
+        """The bins and the tables by bin, as submodules of ``m``; their ports."""
+        c = self._config
+        dmax = c.max_step
         word = bin_layout(c)
+        ports = SimpleNamespace()
         m.submodules.bins = bins = memory.Memory(shape=word, depth=dmax + 1, init=[])
-        add_port = bins.read_port(domain="comb")   # counting
-        write = bins.write_port()
+        ports.add = bins.read_port(domain="comb")   # counting
+        ports.write = bins.write_port()
         m.submodules.limits = limits = memory.Memory(
-            shape=range(2 * width + 1), depth=dmax + 1,
+            shape=range(2 * c.width + 1), depth=dmax + 1,
             init=[int(v) for v in lateral_limit_table(c)])
-        limit_port = limits.read_port(domain="comb")
+        ports.limit = limits.read_port(domain="comb")
         m.submodules.distances = distances = memory.Memory(
             shape=DISTANCE_BITS, depth=dmax + 1, init=[int(v) for v in distance_table(c)])
-        distance_port = distances.read_port(domain="comb")
-        if geometry:
+        ports.distance = distances.read_port(domain="comb")
+        if c.geometry_check:
             # The two row tables by bin are ROMs made logic (read in the counting stage (a)).
             table = {"rom_style": "logic"}
             m.submodules.road_rows = road_rows = memory.Memory(
-                shape=range(height), depth=dmax + 1, init=[int(v) for v in road_row_table(c)],
+                shape=range(c.height), depth=dmax + 1, init=[int(v) for v in road_row_table(c)],
                 attrs=table)
             m.submodules.head_rows = head_rows = memory.Memory(
-                shape=range(-1, height), depth=dmax + 1, init=[int(v) for v in head_row_table(c)],
-                attrs=table)
-            road_port = road_rows.read_port(domain="comb")
-            head_port = head_rows.read_port(domain="comb")
+                shape=range(-1, c.height), depth=dmax + 1,
+                init=[int(v) for v in head_row_table(c)], attrs=table)
+            ports.road = road_rows.read_port(domain="comb")
+            ports.head = head_rows.read_port(domain="comb")
+        # The scan's three synchronous reads of the bins (created after the counting port, as
+        # they always were: the order names them in the netlist).
+        ports.scan_add, ports.scan_sub, ports.scan_key = (bins.read_port() for _ in range(3))
+        return ports
 
-        # --- counting, while the map streams in ---------------------------------------------
+    def _count(self, m, ports):
+        """The counting stages, while the map streams in: returns stage (b)'s ``d``,
+        ``counted``, ``last`` and ``next`` (its bin after the pixel), for the bins' write."""
+        c = self._config
+        width, height = c.width, c.height
+        x0, y0, x1, y1 = c.roi_box
+        word = bin_layout(c)
         x = Signal(range(width))
         y = Signal(range(height))
         px = Mux(self.i.payload.first, 0, x)
@@ -195,15 +274,15 @@ class PostFilter(wiring.Component):
         offset = Signal(range(2 * width))        # |2x − (W − 1)|
         m.d.comb += [
             offset.eq(Mux(2 * px >= width - 1, 2 * px - (width - 1), (width - 1) - 2 * px)),
-            limit_port.addr.eq(d_in),
+            ports.limit.addr.eq(d_in),
         ]
         inside = [px >= x0] if x0 > 0 else []       # (no always-true comparisons in the RTL)
         inside += [px < x1] if x1 < width else []
         inside += [py >= y0] if y0 > 0 else []
         inside += [py < y1] if y1 < height else []
         counted = Signal()
-        m.d.comb += counted.eq(self.i.valid & self.i.payload.match & (offset <= limit_port.data) &
-                               Cat(1, *inside).all())
+        m.d.comb += counted.eq(self.i.valid & self.i.payload.match &
+                               (offset <= ports.limit.data) & Cat(1, *inside).all())
         # Two stages, so that no memory read feeds an adder that feeds a memory write: (a) the
         # pixel registered (and, with the geometry check, its row compared with its bin's two
         # row tables); (b) its bin read, and written back plus one at the end of the cycle.
@@ -213,192 +292,154 @@ class PostFilter(wiring.Component):
         a_counted = Signal()
         a_last = Signal()
         a_y = Signal.like(y)
-        b_d = Signal.like(d_in)
-        b_counted = Signal()
-        b_last = Signal()
+        b = SimpleNamespace(d=Signal.like(d_in, name="b_d"), counted=Signal(name="b_counted"),
+                            last=Signal(name="b_last"), next=Signal(word, name="b_next"))
         b_bin = Signal(word)                     # the bin before (b)'s pixel
-        b_next = Signal(word)                    # and after it
         m.d.sync += [a_d.eq(d_in), a_counted.eq(counted), a_last.eq(last), a_y.eq(py),
-                     b_d.eq(a_d), b_counted.eq(a_counted), b_last.eq(a_last),
-                     b_bin.eq(Mux(b_counted & (b_d == a_d), b_next, add_port.data))]
-        m.d.comb += [add_port.addr.eq(a_d), self.busy.eq(a_last | b_last),
-                     b_next.count.eq(b_bin.count + 1)]
-        if geometry:
+                     b.d.eq(a_d), b.counted.eq(a_counted), b.last.eq(a_last),
+                     b_bin.eq(Mux(b.counted & (b.d == a_d), b.next, ports.add.data))]
+        m.d.comb += [ports.add.addr.eq(a_d), self.busy.eq(a_last | b.last),
+                     b.next.count.eq(b_bin.count + 1)]
+        if c.geometry_check:
             # A foot pixel lies within the road tolerance of the road, a head pixel at least
             # the object height above it (docs/model.md §3.1); the counts saturate.
             b_foot, b_head = Signal(), Signal()
-            m.d.comb += [road_port.addr.eq(a_d), head_port.addr.eq(a_d)]
-            m.d.sync += [b_foot.eq(a_y >= road_port.data), b_head.eq(a_y <= head_port.data)]
+            m.d.comb += [ports.road.addr.eq(a_d), ports.head.addr.eq(a_d)]
+            m.d.sync += [b_foot.eq(a_y >= ports.road.data), b_head.eq(a_y <= ports.head.data)]
             for name, flag in (("feet", b_foot), ("heads", b_head)):
                 held = b_bin[name]
-                m.d.comb += b_next[name].eq(
+                m.d.comb += b.next[name].eq(
                     Mux(flag & (held != SUPPORT_MAX), held + 1, held))
+        return b
 
-        # --- after the frame ----------------------------------------------------------------
+    def _scan_registers(self):
+        """The registers of the scan, the locate and the read-out."""
         # The scan is a pipeline of three stages: (0) the addresses j, d = j + w and
         # far = j + 2w + 1, counting down, into synchronous read ports; (1) the running sum
         # Hw[d] = Hw[d + 1] + H[j] − H[far] and the key (Hw[d], H[d]); (2) the peak rule on
         # the last three keys, for the candidate d + 1 of the key before. What stage 2 tests
         # besides the newest key is prepared in registers a stage earlier (the timing path).
-        scan_add, scan_sub, scan_key = (bins.read_port() for _ in range(3))
-        # (The scan stops when the candidate reaches min_disparity >= 0: d1 >= -2, d0 >= -3.)
-        j = Signal(range(-w - 3, dmax + 2))      # stage 0: the bin added
-        d0 = Signal(range(-w - 3, dmax + w + 2))  # j + w
-        far = Signal(range(-3, dmax + 2 * w + 2))  # j + 2w + 1
-        add_ok = Signal()                        # stage 1: which of the reads are in 0 … Dmax
-        sub_ok = Signal()
-        key_ok = Signal()
-        d1 = Signal(range(-2, dmax + w + 2))     # stage 1's d
-        candidate = Signal(range(0, dmax + w + 4))  # stage 2: d + 1 of keys[0]
-        candidate_ok = Signal()                  # min_disparity <= candidate <= Dmax
-        scan_over = Signal()                     # candidate <= min_disparity
-        probe_start = Signal(range(dmax + 1))    # min(candidate + w, Dmax)
-        probe_end = Signal(range(dmax + 1))      # max(candidate − w, min_disparity)
-        strong = Signal()                        # keys[1].hw > threshold
-        rising = Signal()                        # keys[1] > key(d + 2)
-        running_sum = Signal(count_shape)
+        c = self._config
+        dmax, w = c.max_step, c.histogram_window
+        count_shape = range(c.width * c.height + 1)
         key = data.StructLayout({"h": count_shape, "hw": count_shape})  # compared as {Hw, H}
-        keys = [Signal(key, name=f"key_{k}") for k in range(2)]        # key(d), key(d + 1)
-        peak = Signal(range(dmax + 1))
-        peak_count = Signal(count_shape)
-        found = Signal()
-        best = Signal(range(dmax + 1))
-        best_count = Signal(count_shape)
-        looked_at = Signal(range(-w - 1, dmax + 1))  # the bin read in the cycle before
-        looking = Signal()                       # (`looked_at` is one)
-        at_high = Signal()                       # looked_at == high, and
-        at_low = Signal()                        # looked_at <= low, from `d0` (timing)
-        high = Signal(range(dmax + 1))           # from this one
-        low = Signal(range(dmax + 1))            # down to this one
-        readout = Signal(range(dmax + 2))
-        # Each read port's address is one register in every state, so that no multiplexer
-        # stands between the state and the bins (193 of them in LUT RAM with half disparities:
-        # the read is the longest path): scan_add reads `j` (the bin added while scanning,
-        # the bin read out after), scan_sub `far`, scan_key `d0` (the key while scanning, the
-        # bin probed while locating).
-        m.d.comb += [scan_add.addr.eq(j), scan_sub.addr.eq(far), scan_key.addr.eq(d0)]
+        s = SimpleNamespace(key=key)
+        # (The scan stops when the candidate reaches min_disparity >= 0: d1 >= -2, d0 >= -3.)
+        s.j = Signal(range(-w - 3, dmax + 2), name="j")         # stage 0: the bin added
+        s.d0 = Signal(range(-w - 3, dmax + w + 2), name="d0")   # j + w
+        s.far = Signal(range(-3, dmax + 2 * w + 2), name="far")  # j + 2w + 1
+        s.add_ok = Signal(name="add_ok")         # stage 1: which of the reads are in 0 … Dmax
+        s.sub_ok = Signal(name="sub_ok")
+        s.key_ok = Signal(name="key_ok")
+        s.d1 = Signal(range(-2, dmax + w + 2), name="d1")       # stage 1's d
+        # Stage 2: the candidate, d + 1 of keys[0], and min_disparity <= candidate <= Dmax.
+        s.candidate = Signal(range(0, dmax + w + 4), name="candidate")
+        s.candidate_ok = Signal(name="candidate_ok")
+        s.scan_over = Signal(name="scan_over")   # candidate <= min_disparity
+        s.probe_start = Signal(range(dmax + 1), name="probe_start")  # min(candidate + w, Dmax)
+        s.probe_end = Signal(range(dmax + 1), name="probe_end")  # max(candidate − w, dmin)
+        s.strong = Signal(name="strong")         # keys[1].hw > threshold
+        s.rising = Signal(name="rising")         # keys[1] > key(d + 2)
+        s.running_sum = Signal(count_shape, name="running_sum")
+        s.keys = [Signal(key, name=f"key_{k}") for k in range(2)]   # key(d), key(d + 1)
+        s.peak = Signal(range(dmax + 1), name="peak")
+        s.peak_count = Signal(count_shape, name="peak_count")
+        s.found = Signal(name="found")
+        s.best = Signal(range(dmax + 1), name="best")
+        s.best_count = Signal(count_shape, name="best_count")
+        # Locating: the bin read in the cycle before, and whether `looked_at` is one.
+        s.looked_at = Signal(range(-w - 1, dmax + 1), name="looked_at")
+        s.looking = Signal(name="looking")
+        s.at_high = Signal(name="at_high")       # looked_at == high, and
+        s.at_low = Signal(name="at_low")         # looked_at <= low, from `d0` (timing)
+        s.high = Signal(range(dmax + 1), name="high")   # from this one
+        s.low = Signal(range(dmax + 1), name="low")     # down to this one
+        s.readout = Signal(range(dmax + 2), name="readout")
         # With the geometry check the foot and head pixels of the window are summed as Hw is.
-        upright = [Signal(), Signal()]           # stage 1's bin stands; the candidate's
+        # upright: stage 1's bin stands; the candidate's.
+        s.upright = [Signal(name="upright_0"), Signal(name="upright_1")]
         support_shape = range(SUPPORT_MAX * (2 * w + 1) + 1)
-        support_sums = {name: Signal(support_shape, name=f"{name}_sum")
-                        for name in (("feet", "heads") if geometry else ())}
+        s.support_sums = {name: Signal(support_shape, name=f"{name}_sum")
+                          for name in (("feet", "heads") if c.geometry_check else ())}
+        return s
 
-        bin_out = Signal()                       # read-out: scan_add is reading a bin
-        bin_out_first = Signal()
-        m.d.sync += [self.done.eq(0), bin_out.eq(0), self.histogram.valid.eq(bin_out),
-                     self.histogram.payload.first.eq(bin_out_first)]
-        with m.If(bin_out):
-            m.d.sync += [self.histogram.payload[name].eq(scan_add.data[name])
-                         for name in histogram_fields(c)]
-        with m.FSM():
-            with m.State("CLEAR"):
-                # After a reset the bins may hold part of a frame (memories keep their
-                # contents): they are cleared first, one a cycle.
-                m.d.comb += [self.clearing.eq(1),
-                             write.addr.eq(readout), write.data.eq(0), write.en.eq(1)]
-                m.d.sync += readout.eq(readout + 1)
-                with m.If(readout == dmax):
-                    m.next = "COUNT"
+    def _start_scan(self, m, s):
+        """At a frame's last pixel: stages 1 and 2 start empty, keys of 0 at d above
+        Dmax + w."""
+        c = self._config
+        dmax, w = c.max_step, c.histogram_window
+        m.d.sync += [s.j.eq(dmax), s.d0.eq(dmax + w), s.far.eq(dmax + 2 * w + 1),
+                     s.add_ok.eq(0), s.sub_ok.eq(0), s.key_ok.eq(0),
+                     s.d1.eq(dmax + w + 1), s.candidate.eq(dmax + w + 3),
+                     s.candidate_ok.eq(0), s.scan_over.eq(0), s.strong.eq(0),
+                     s.rising.eq(0),
+                     s.running_sum.eq(0), s.found.eq(0),
+                     *[k.eq(0) for k in s.keys],
+                     *([u.eq(0) for u in s.upright] if c.geometry_check else []),
+                     *[total.eq(0) for total in s.support_sums.values()]]
 
-            with m.State("COUNT"):
-                m.d.comb += [write.addr.eq(b_d), write.data.eq(b_next),
-                             write.en.eq(b_counted)]
-                with m.If(b_last):
-                    # Stages 1 and 2 start empty: keys of 0 at d above Dmax + w.
-                    m.d.sync += [j.eq(dmax), d0.eq(dmax + w), far.eq(dmax + 2 * w + 1),
-                                 add_ok.eq(0), sub_ok.eq(0), key_ok.eq(0),
-                                 d1.eq(dmax + w + 1), candidate.eq(dmax + w + 3),
-                                 candidate_ok.eq(0), scan_over.eq(0), strong.eq(0),
-                                 rising.eq(0),
-                                 running_sum.eq(0), found.eq(0),
-                                 *[k.eq(0) for k in keys],
-                                 *([u.eq(0) for u in upright] if geometry else []),
-                                 *[total.eq(0) for total in support_sums.values()]]
-                    m.next = "SCAN"
+    def _scan(self, m, ports, s):
+        """One cycle of the scan, from Dmax down: on to LOCATE at the nearest peak, or to
+        RESULT past min_disparity."""
+        c = self._config
+        dmax, dmin, w = c.max_step, c.min_step, c.histogram_window
+        # The next candidate is d1 + 1; its tests compare d1 with constants.
+        m.d.sync += [s.j.eq(s.j - 1), s.d0.eq(s.d0 - 1), s.far.eq(s.far - 1), s.d1.eq(s.d0),
+                     s.candidate.eq(s.d1 + 1),
+                     s.candidate_ok.eq((s.d1 >= dmin - 1) & (s.d1 <= dmax - 1)),
+                     s.scan_over.eq(s.d1 <= dmin - 1),
+                     s.probe_start.eq(Mux(s.d1 >= dmax - w, dmax, s.d1 + 1 + w)),
+                     s.probe_end.eq(Mux(s.d1 <= dmin + w - 2, dmin, s.d1 + 1 - w)),
+                     s.strong.eq(s.keys[0].hw > c.histogram_threshold),
+                     s.rising.eq(s.keys[0].as_value() > s.keys[1].as_value()),
+                     s.add_ok.eq((s.j >= 0) & (s.j <= dmax)), s.sub_ok.eq(s.far <= dmax),
+                     s.key_ok.eq((s.d0 >= 0) & (s.d0 <= dmax))]
 
-            with m.State("SCAN"):
-                m.d.comb += self.busy.eq(1)
-                # The next candidate is d1 + 1; its tests compare d1 with constants.
-                m.d.sync += [j.eq(j - 1), d0.eq(d0 - 1), far.eq(far - 1), d1.eq(d0),
-                             candidate.eq(d1 + 1),
-                             candidate_ok.eq((d1 >= dmin - 1) & (d1 <= dmax - 1)),
-                             scan_over.eq(d1 <= dmin - 1),
-                             probe_start.eq(Mux(d1 >= dmax - w, dmax, d1 + 1 + w)),
-                             probe_end.eq(Mux(d1 <= dmin + w - 2, dmin, d1 + 1 - w)),
-                             strong.eq(keys[0].hw > c.histogram_threshold),
-                             rising.eq(keys[0].as_value() > keys[1].as_value()),
-                             add_ok.eq((j >= 0) & (j <= dmax)), sub_ok.eq(far <= dmax),
-                             key_ok.eq((d0 >= 0) & (d0 <= dmax))]
-                def window_sum(total, name):
-                    # The running sum over d − w … d + w: the bin entering added, the bin
-                    # leaving subtracted (reads outside 0 … Dmax count as 0).
-                    now = Signal.like(total, name=f"{total.name}_now")
-                    m.d.comb += now.eq(total + Mux(add_ok, scan_add.data[name], 0) -
-                                       Mux(sub_ok, scan_sub.data[name], 0))
-                    m.d.sync += total.eq(now)
-                    return now
+        def window_sum(total, name):
+            # The running sum over d − w … d + w: the bin entering added, the bin leaving
+            # subtracted (reads outside 0 … Dmax count as 0).
+            now = Signal.like(total, name=f"{total.name}_now")
+            m.d.comb += now.eq(total + Mux(s.add_ok, ports.scan_add.data[name], 0) -
+                               Mux(s.sub_ok, ports.scan_sub.data[name], 0))
+            m.d.sync += total.eq(now)
+            return now
 
-                hw = window_sum(running_sum, "count")
-                here = Signal(key)           # key(d1): (0, 0) outside 0 … Dmax
-                with m.If(key_ok):
-                    m.d.comb += [here.hw.eq(hw), here.h.eq(scan_key.data.count)]
-                m.d.sync += [keys[0].eq(here), keys[1].eq(keys[0])]
-                if geometry:
-                    # Stage 1's window stands on the road: enough foot pixels and enough head
-                    # pixels (docs/model.md §3.1).
-                    k = c.standing_pixels
-                    m.d.sync += [
-                        upright[0].eq(Cat(*[window_sum(total, name) >= k
-                                            for name, total in support_sums.items()]).all()),
-                        upright[1].eq(upright[0]),
-                    ]
-                else:
-                    m.d.comb += upright[1].eq(1)
-                # The peak rule at the candidate d + 1: key(d+1) > key(d+2), >= key(d).
-                passes = (strong & rising & (keys[1].as_value() >= keys[0].as_value()) &
-                          candidate_ok & upright[1])
-                with m.If(passes):
-                    m.d.sync += [found.eq(1), peak.eq(candidate), peak_count.eq(keys[1].hw),
-                                 d0.eq(probe_start), high.eq(probe_start),
-                                 low.eq(probe_end), best_count.eq(0), looking.eq(0)]
-                    m.next = "LOCATE"
-                with m.Elif(scan_over):
-                    m.next = "RESULT"
+        hw = window_sum(s.running_sum, "count")
+        here = Signal(s.key)             # key(d1): (0, 0) outside 0 … Dmax
+        with m.If(s.key_ok):
+            m.d.comb += [here.hw.eq(hw), here.h.eq(ports.scan_key.data.count)]
+        m.d.sync += [s.keys[0].eq(here), s.keys[1].eq(s.keys[0])]
+        if c.geometry_check:
+            # Stage 1's window stands on the road: enough foot pixels and enough head pixels
+            # (docs/model.md §3.1).
+            k = c.standing_pixels
+            m.d.sync += [
+                s.upright[0].eq(Cat(*[window_sum(total, name) >= k
+                                      for name, total in s.support_sums.items()]).all()),
+                s.upright[1].eq(s.upright[0]),
+            ]
+        else:
+            m.d.comb += s.upright[1].eq(1)
+        # The peak rule at the candidate d + 1: key(d+1) > key(d+2), >= key(d).
+        passes = (s.strong & s.rising & (s.keys[1].as_value() >= s.keys[0].as_value()) &
+                  s.candidate_ok & s.upright[1])
+        with m.If(passes):
+            m.d.sync += [s.found.eq(1), s.peak.eq(s.candidate), s.peak_count.eq(s.keys[1].hw),
+                         s.d0.eq(s.probe_start), s.high.eq(s.probe_start),
+                         s.low.eq(s.probe_end), s.best_count.eq(0), s.looking.eq(0)]
+            m.next = "LOCATE"
+        with m.Elif(s.scan_over):
+            m.next = "RESULT"
 
-            with m.State("LOCATE"):
-                # `d0` is read (scan_key, synchronous); the bin read in the cycle before,
-                # `looked_at`, is compared.
-                m.d.comb += self.busy.eq(1)
-                m.d.sync += [d0.eq(d0 - 1), looked_at.eq(d0), looking.eq(1),
-                             at_high.eq(d0 == high), at_low.eq(d0 <= low)]
-                with m.If(looking):
-                    # Strictly greater replaces: on ties the first seen, the nearest, stays.
-                    with m.If(at_high | (scan_key.data.count > best_count)):
-                        m.d.sync += [best.eq(looked_at), best_count.eq(scan_key.data.count)]
-                    with m.If(at_low):
-                        m.next = "RESULT"
-
-            with m.State("RESULT"):
-                m.d.comb += [self.busy.eq(1), distance_port.addr.eq(best)]
-                m.d.sync += [
-                    self.result.nearest_disparity.eq(Mux(found, best, 0)),
-                    self.result.found.eq(found),
-                    self.result.peak_count.eq(Mux(found, peak_count, 0)),
-                    self.result.distance_cm.eq(Mux(found, distance_port.data, 0)),
-                    self.done.eq(1),
-                    readout.eq(0),
-                    j.eq(0),
-                    d0.eq(0),
-                ]
-                m.next = "READOUT"
-
-            with m.State("READOUT"):
-                # Each bin is read (scan_add, synchronous) and cleared in the same cycle; its
-                # count leaves on `histogram` two cycles later.
-                m.d.comb += [self.busy.eq(1),
-                             write.addr.eq(readout), write.data.eq(0), write.en.eq(1)]
-                m.d.sync += [bin_out.eq(1), bin_out_first.eq(readout == 0),
-                             readout.eq(readout + 1), j.eq(j + 1), d0.eq(d0 + 1)]
-                with m.If(readout == dmax):
-                    m.next = "COUNT"
-        return m
+    def _locate(self, m, ports, s):
+        """One cycle of the locate, from the window's top down: on to RESULT at its bottom."""
+        # `d0` is read (scan_key, synchronous); the bin read in the cycle before, `looked_at`,
+        # is compared.
+        m.d.sync += [s.d0.eq(s.d0 - 1), s.looked_at.eq(s.d0), s.looking.eq(1),
+                     s.at_high.eq(s.d0 == s.high), s.at_low.eq(s.d0 <= s.low)]
+        with m.If(s.looking):
+            # Strictly greater replaces: on ties the first seen, the nearest, stays.
+            with m.If(s.at_high | (ports.scan_key.data.count > s.best_count)):
+                m.d.sync += [s.best.eq(s.looked_at), s.best_count.eq(ports.scan_key.data.count)]
+            with m.If(s.at_low):
+                m.next = "RESULT"
