@@ -7,9 +7,10 @@ from amaranth.lib.wiring import In, Out
 from .config import require_config
 from .feature_extractor import FeatureExtractor
 from .feature_extractor import timing as extractor_timing
-from .matcher import CAMERA_FLAGS, FRAME_BITS, Matcher, group_schedule, match_layout
+from .matcher import CAMERA_FLAGS, FRAME_BITS, Matcher, match_layout
 from .post_filter import PostFilter, histogram_layout, result_layout
 from .raster import input_layout, raster_signature
+from .schedule import INPUT_STAGES, group_schedule
 
 __all__ = ["StereoCore", "CAMERAS", "ERROR_LAYOUT", "latest_layout", "map_cycles_per_frame"]
 
@@ -36,7 +37,8 @@ def map_cycles_per_frame(config):
     latency, pipeline_cycles = extractor_timing(config)   # from its units
     group = config.lanes * config.width
     arrivals = [g * group for g in range(config.height // config.lanes)]
-    return group + latency + pipeline_cycles + 4 + group_schedule(config, arrivals)
+    return (group + latency + pipeline_cycles + len(INPUT_STAGES) +
+            group_schedule(config, arrivals))
 
 
 class StereoCore(wiring.Component):
@@ -156,9 +158,10 @@ class StereoCore(wiring.Component):
 
         For cameras without gaps and ``o`` always ready: the first row group through the
         extractors (``lanes · W`` pixels, :attr:`FeatureExtractor.latency` and its
-        ``pipeline_cycles``, one for the matcher's input register, one more for the centre's
-        widening, one for the frame stores' write register and one for the matcher's
-        registered count of delivered groups), then the matcher's
+        ``pipeline_cycles``, and the matcher's
+        :data:`~trinocular.hdl.schedule.INPUT_STAGES`: its input register, the centre's
+        widening, the frame stores' write register and its registered count of delivered
+        groups), then the matcher's
         :func:`~trinocular.hdl.matcher.group_schedule` of groups arriving every
         ``R = lanes · W`` cycles. Its pace per group is ``max(S, R)``
         (matching, or sending a group out at one pixel a cycle), never faster than the

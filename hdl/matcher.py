@@ -1,27 +1,40 @@
 """Stereo matching: feature storage, centre widening, the AND3 gates, D / V / M (§4.3, figure 1)."""
 
-from amaranth.hdl import Cat, Module, Mux, Signal
+from types import SimpleNamespace
+
+from amaranth.hdl import Cat, Module, Mux, Shape, Signal
 from amaranth.lib import data, memory, stream, wiring
 from amaranth.lib.wiring import In, Out
 
+from .admission import CAMERA_FLAGS, FRAME_BITS, FrameAdmission
 from .config import require_config
-from .frame_store import FrameStore
+from .frame_store import FrameStore, word_layout
 from .memories import NO_COLLISIONS, read_value
 from .raster import EDGE_LAYOUT, input_layout, raster_signature
+from .schedule import (
+    INPUT_STAGES,
+    MATCH_STAGES,
+    OUTPUT_STAGES,
+    column_disparities,
+    column_top_step,
+    cycles_per_frame,
+    group_schedule,
+    matching_cycles_per_group,
+)
 
 __all__ = ["Matcher", "match_layout", "column_top_step", "column_disparities",
-           "matching_cycles_per_group", "group_schedule", "cycles_per_frame"]
-
-#: Frame numbers wrap at this many bits.
-FRAME_BITS = 8
+           "matching_cycles_per_group", "group_schedule", "cycles_per_frame",
+           "MATCH_STAGES", "OUTPUT_STAGES", "INPUT_STAGES", "CAMERA_FLAGS", "FRAME_BITS"]
 
 # The matcher's memories never read a word in the cycle it is written (a group is read only
 # once all its writes are in, a bank only once full, and written only once read out): no
 # read-before-write emulation (`NO_COLLISIONS`, see `hdl/memories.py`), hence the explicit
 # data registers of their asynchronous read ports.
 
-#: One flag per camera.
-CAMERA_FLAGS = data.StructLayout({"left": 1, "center": 1, "right": 1})
+def _and3(right, centre, left):
+    """One of the paper's AND3 gates (§4.3), both polarities: ``R(y, x−a) & C'(y, x) &
+    L(y, x+b)``, ORed over polarity."""
+    return (right.as_value() & centre.as_value() & left.as_value()).any()
 
 
 def match_layout(config):
@@ -36,62 +49,6 @@ def match_layout(config):
         "multi": 1,
         "first": 1,
     })
-
-
-def column_top_step(config, x):
-    """The largest disparity step column ``x`` is matched at: the largest ``s <= max_step``
-    whose offsets (``model.side_offsets``: ``a = ⌊s/k⌋``, ``b = ⌈s/k⌉`` for ``k`` steps per
-    pixel) keep ``x − a`` and ``x + b`` in the row: ``min(k·x + k − 1, k·(W−1−x), max_step)``,
-    ``min(x, W−1−x, Dmax)`` in the paper's rule."""
-    k = config.steps_per_pixel
-    return min(k * x + k - 1, k * (config.width - 1 - x), config.max_step)
-
-
-def column_disparities(config, x):
-    """How many disparity steps column ``x`` is matched at: ``0 … column_top_step(x)``."""
-    return column_top_step(config, x) + 1
-
-
-def matching_cycles_per_group(config):
-    """``S = Σ_x ceil(n(x) / P)``: cycles of matching per row group (:class:`Matcher`)."""
-    p = config.parallel_disparities
-    return sum(-(-column_disparities(config, x) // p) for x in range(config.width))
-
-
-def group_schedule(config, arrivals):
-    """Cycles from the first cycle of matching to a frame's last output (inclusive), for row
-    groups that can be matched from ``arrivals[g]`` cycles on (``o`` always ready).
-
-    The matcher's rules, cycle for cycle: group ``g``'s matching (``S`` cycles) starts once it
-    has arrived, group ``g − 1``'s matching is through, and the result bank it shares with
-    group ``g − 2`` has been read out (the cycle after that group's last read); a bank is full
-    six cycles after the last matching cycle of its group (stages A, B, B2, B3, C, D); its ``R``
-    pixels are read one a cycle once it is full and the group before has been read; the last
-    read leaves ``o`` three cycles later (the bank's read, word and output registers). When
-    ``S`` and ``R`` differ by six or more this is ``S + (G − 1) · max(S, R) + R + 9`` for groups
-    all there (:func:`cycles_per_frame`); closer, the banks hold the matching back (found by
-    fuzzing).
-    """
-    s = matching_cycles_per_group(config)
-    r = config.lanes * config.width
-    match_start, read_end = [], []
-    for g, arrival in enumerate(arrivals):
-        start = arrival
-        if g >= 1:
-            start = max(start, match_start[g - 1] + s)
-        if g >= 2:
-            start = max(start, read_end[g - 2] + 1)
-        match_start.append(start)
-        read = start + s + 6                        # the bank is full
-        if g >= 1:
-            read = max(read, read_end[g - 1] + 1)
-        read_end.append(read + r - 1)
-    return read_end[-1] + 3 + 1 - arrivals[0]
-
-
-def cycles_per_frame(config):
-    """:attr:`Matcher.cycles_per_frame`: :func:`group_schedule` with every group there."""
-    return group_schedule(config, [0] * (config.height // config.lanes))
 
 
 def _first_hit(hits, disparities):
@@ -113,19 +70,17 @@ class Matcher(wiring.Component):
     segments widened to three pixels. ``D`` is the largest ``d`` that hit, ``V`` that one did,
     ``M`` that more than one did: :func:`trinocular.sim.model.match`.
 
-    **Storage.** Each camera's segment stream is written into a frame store of
-    ``H/lanes × W`` words of ``lanes`` rows × 2 polarities (the centre's widened on the way in),
-    ``2 · W · H`` bits per camera. A frame is taken only whole, and only when the matcher is
-    idle (``ready``): the next frame to start, on all three cameras. A frame starts with the
-    first camera's ``first`` and the other two must follow within ``max_camera_skew`` cycles;
-    if one does not (it is late, or lost the frame), or one starts twice meanwhile, the
-    cameras are out of step (``skew``) and that frame is not taken, so frames are never
-    mixed. Frames are numbered by these starts. With ``overlap_frames`` the next frame is
-    taken as soon as the one in flight is being matched: each camera's store begins it as
-    that camera ends the frame before, and its writes go only to the row groups the matching
-    of the older frame is through with; a store that would write another drops the newer
-    frame whole (all three stop taking it), so a frame is never matched against a
-    half-overwritten one.
+    **Storage.** Each camera's segment stream is written into a
+    :class:`~trinocular.hdl.frame_store.FrameStore` of ``H/lanes × W`` words of ``lanes`` rows
+    × 2 polarities (the centre's widened on the way in), ``2 · W · H`` bits per camera. A frame
+    is taken only whole, the same frame on all three cameras, and only when the matcher is
+    ``ready``: :class:`~trinocular.hdl.admission.FrameAdmission` gathers the cameras' starts
+    (within ``max_camera_skew`` cycles, else ``skew`` and the frame is not taken, so frames are
+    never mixed) and numbers them. With ``overlap_frames`` the next frame is taken as soon as
+    the one in flight is being matched: each camera's store begins it as that camera ends the
+    frame before, and its writes go only to the row groups the matching of the older frame is
+    through with; a store that would write another drops the newer frame whole (all three
+    stop taking it), so a frame is never matched against a half-overwritten one.
 
     **Faults.** A camera that cuts a frame short (its next ``first`` comes early) or sends
     pixels after its end (``stray`` while the frame's last pixel is still to come) spoils
@@ -155,6 +110,25 @@ class Matcher(wiring.Component):
     in raster order while the next group is matched, one pixel per cycle when ``o`` is ready.
     With the features already stored and ``o`` always ready, a frame takes
     :attr:`cycles_per_frame` cycles from the start of matching to its last output.
+
+    **Datapath.** A block (a column's ``P`` disparities of a group) moves through
+    :data:`~trinocular.hdl.schedule.MATCH_STAGES`, one stage a cycle, a block a cycle:
+
+    =====  ==================================================================================
+    stage  what it does
+    =====  ==================================================================================
+    A      the schedule's block registered with its store addresses ``R(x − a)``, ``C'(x)``,
+           ``L(x + b)`` (each store's read port)
+    B      the stores' words in their block RAM output registers
+    B2     the words in flip-flops beside their block RAMs
+    B3     the words halfway to the gates
+    C      the ``2 · lanes · P`` AND3 gates; first hit, any hit, two hits; the column's
+           D / V / M registers
+    D      a column's D / V / M written into its result bank
+    =====  ==================================================================================
+
+    and the banks leave through :data:`~trinocular.hdl.schedule.OUTPUT_STAGES` (bank read,
+    word register, output register).
 
     Parameters
     ----------
@@ -245,10 +219,10 @@ class Matcher(wiring.Component):
         With the features stored and ``o`` always ready: each group is matched in ``S`` cycles
         and leaves in ``R = lanes · W``; a group's matching waits for the bank of the group two
         before it to be emptied (:func:`group_schedule`), so the frame takes
-        ``S + (G − 1) · max(S, R) + R + 9`` when ``|S − R| >= 6`` (one cycle each for the read
-        addresses, the frame stores' read and the three registers after it, the column's write
-        into its bank, the bank read, the word register and the output register), a few cycles
-        more per group when closer.
+        ``S + (G − 1) · max(S, R) + R + 9`` when ``|S − R| >= 6`` (one cycle for each of
+        :data:`~trinocular.hdl.schedule.MATCH_STAGES` and of
+        :data:`~trinocular.hdl.schedule.OUTPUT_STAGES`), a few cycles more per group when
+        closer.
         """
         return cycles_per_frame(self._config)
 
@@ -259,22 +233,26 @@ class Matcher(wiring.Component):
         bits = c.max_step.bit_length() + 2
         return 3 * 2 * c.width * c.height + 2 * c.width * c.lanes * bits
 
+    @property
+    def _pixel(self):
+        """One pixel of a result bank: D / V / M."""
+        d_shape = match_layout(self._config)["disparity"].shape
+        return data.StructLayout({"disparity": d_shape, "match": 1, "multi": 1})
+
     def elaborate(self, platform):
         m = Module()
         c = self._config
-        width, lanes, p, top_step = c.width, c.lanes, c.parallel_disparities, c.max_step
-        spp = c.steps_per_pixel        # disparity steps per pixel
         groups = self.groups
-        layout = match_layout(c)
-        d_shape = layout["disparity"].shape
-
         stores = {
-            "left": FrameStore(c, widen=False, read_ports=p, gated=c.overlap_frames),
+            "left": FrameStore(c, widen=False, read_ports=c.parallel_disparities,
+                               gated=c.overlap_frames),
             "center": FrameStore(c, widen=True, read_ports=1, gated=c.overlap_frames),
-            "right": FrameStore(c, widen=False, read_ports=p, gated=c.overlap_frames),
+            "right": FrameStore(c, widen=False, read_ports=c.parallel_disparities,
+                                gated=c.overlap_frames),
         }
-        # The segment streams (and `stray`) are registered on the way in, so that the frame
-        # control below starts from flip-flops, not from the feature extractors' logic.
+        # The segment streams (and `stray`) are registered on the way in (INPUT_STAGES), so
+        # that the frame control starts from flip-flops, not from the feature extractors'
+        # logic.
         for name, store in stores.items():
             m.submodules[f"{name}_store"] = store
             port = getattr(self, name)
@@ -283,176 +261,123 @@ class Matcher(wiring.Component):
                 store.i.payload.eq(port.payload),
                 store.stray.eq(self.stray[name]),
             ]
+        m.submodules.admission = admission = FrameAdmission(c)
 
-        # --- taking a frame: all three cameras take the frame numbered `target` ------------
+        # What the parts below share.
+        s = SimpleNamespace()
+        # The group being matched; `groups` once the frame's last block has gone (and after
+        # reset), so that `go` needs no test of `running`.
+        s.group = Signal(range(groups + 1), init=groups)
+        s.start = Signal()             # matching of the next frame starts
+        s.running = Signal()           # from `start` to the cycle its last block goes
+        s.finished = Signal()          # the last pixel of a frame has left `o`
+        s.idle = Signal()              # no frame taken, or the last one has left completely
+        s.valid = {stage: Signal(name=f"{stage.lower()}_valid") for stage in MATCH_STAGES}
+        s.available = Signal(range(groups + 1))  # groups of the frame matched, all three in
+        s.full = Signal(2)             # bank b holds a matched group not yet sent
+        s.set_full = Signal(2)
+        s.matching_number = Signal(FRAME_BITS)   # of the frame being matched
+        s.out_number = Signal(FRAME_BITS)        # of the frame on `o`
+        # The result banks: two groups of D / V / M, filled by stage D, read by the output.
+        m.submodules.banks = banks = memory.Memory(
+            shape=data.ArrayLayout(self._pixel, c.lanes), depth=2 * c.width, init=[],
+            attrs=NO_COLLISIONS)
+        s.bank_write = banks.write_port()
+        s.bank_read = banks.read_port(domain="comb")
+        self._frames(m, stores, admission, s)
+        self._match(m, stores, s)
+        self._output(m, s)
+        return m
+
+    def _frames(self, m, stores, admission, s):
+        """The frames in flight: which to take (:class:`FrameAdmission`), when each is
+        matched, their numbers and faults; with ``overlap_frames`` the gating of the stores."""
+        c = self._config
+        groups = self.groups
         overlap = c.overlap_frames
         in_flight = Signal(range(3))   # frames taken whose map has not left completely
         to_match = Signal(range(3))    # frames taken whose matching has not started
-        idle = Signal()                # no frame taken, or the last one has left completely
-        m.d.comb += [idle.eq(in_flight == 0), self.idle.eq(idle)]
-        armed = Signal()               # the next frame that starts is taken
         dropped = Signal()             # a frame being taken is given up (overlap_frames)
-        taking = Signal()              # ... or the matcher is ready
-        target = Signal(FRAME_BITS)    # number of the frame being taken (or last taken)
-        taken = {name: Signal(name=f"taken_{name}") for name in stores}
-        took = Signal()                # all three have taken the frame: it is in flight
-        m.d.comb += took.eq(armed & taken["left"] & taken["center"] & taken["right"])
-        ports = [store.i for store in stores.values()]
-
-        # --- frame starts: the three cameras' `first`s, gathered -----------------------------
-        # A frame starts with the first camera's `first`; the other two must start theirs
-        # within `max_camera_skew` cycles. If one does not (it is late, or has lost a frame),
-        # or a camera starts twice first (its frame was shorter than that), the cameras are out
-        # of step: `skew` is high, and a frame being taken is given up. Frames are numbered by
-        # these starts, so a camera that misses one never shifts the others' numbering.
-        max_skew = c.max_camera_skew
-        firsts = Signal(3)             # the cameras that start a frame in this cycle
-        m.d.comb += firsts.eq(Cat(*[port.valid & port.payload.first for port in ports]))
-        gathering = Signal()           # a frame has started on some cameras, not yet all
-        members = Signal(3)            # ... on these
-        window = Signal(range(max_skew + 1))   # cycles left for the others to start in
-        for_take = Signal()            # the frame gathering is the one being taken
-        number = Signal(FRAME_BITS)    # of the newest frame started (from 1)
-        again = Signal()               # a camera starts again while gathering
-        opens = Signal()               # a new frame starts
-        joined = Signal(3)
-        expired = Signal()
-        m.d.comb += [
-            again.eq(gathering & (firsts & members).any()),
-            opens.eq(firsts.any() & (~gathering | again)),
-            joined.eq(Mux(opens, firsts, members | firsts)),
-            expired.eq(gathering & ~opens & (window == 0)),
-            *[store.end.eq(expired & ~members[k]) for k, store in enumerate(stores.values())],
-            self.skew.eq(again | expired),
-            self.new_frame.eq(opens),
-            self.started.eq(number),
-        ]
-        with m.If(opens):
-            m.d.sync += [number.eq(number + 1), window.eq(max_skew), for_take.eq(taking)]
-            with m.If(taking):
-                m.d.sync += target.eq(number + 1)
-        with m.Elif(window != 0):
-            m.d.sync += window.eq(window - 1)
-        m.d.sync += [gathering.eq((opens | gathering) & ~joined.all() & ~expired),
-                     members.eq(joined)]
-
-        # The group being matched; `groups` once the frame's last block has gone (and after
-        # reset), so that `go` needs no test of `running`.
-        group = Signal(range(groups + 1), init=groups)
-        # Matching the frame taken: from `start` to the cycle its last block goes (`go` at the
-        # frame's end, registered as `ended`), so that no flip-flop's reset hangs on `go`.
-        running = Signal()
-        was_running = Signal()
-        ended = Signal()
-        m.d.comb += running.eq(was_running & ~ended)
+        admitted = admission.admitted  # all three have taken the frame: it is in flight
+        m.d.comb += [s.idle.eq(in_flight == 0), self.idle.eq(s.idle)]
         # With overlap_frames, `behind[camera]`: that camera's store has begun a frame newer
         # than the one being matched, so (frames being whole) it holds all of the older
         # one's groups whatever its count says; `fresh[camera]`: and is still taking it.
         behind = {name: Signal(name=f"behind_{name}") for name in stores}
         fresh = {name: Signal(name=f"fresh_{name}") for name in stores}
         newer = Cat(*behind.values()).any()
+        m.d.comb += [
+            admission.ready.eq(self.ready),
+            admission.drop.eq(dropped),
+            self.skew.eq(admission.skew),
+            self.new_frame.eq(admission.new_frame),
+            self.started.eq(admission.started),
+        ]
+        for name, store in stores.items():
+            m.d.comb += [admission.first[name].eq(store.i.valid & store.i.payload.first),
+                         admission.spoilt[name].eq(store.spoilt),
+                         store.capture.eq(admission.capture[name]),
+                         store.end.eq(admission.end[name])]
+            abort = admission.abort[name]
+            if overlap:
+                # The frame being taken dropped whole: every store stops taking it.
+                abort |= dropped & (fresh[name] | store.capture)
+                with m.If(store.capture):
+                    m.d.sync += [behind[name].eq(~s.idle), fresh[name].eq(~s.idle)]
+                with m.If(admission.give_up):
+                    # A camera starting again begins the next frame (FrameAdmission).
+                    m.d.sync += fresh[name].eq(store.capture & admission.new_frame & ~s.idle)
+            m.d.comb += store.abort.eq(abort)
 
         # Groups of the frame being matched delivered by all three cameras, registered (a
         # cycle late is only cautious). `behind` counts only while that frame is matched: in
         # the cycle matching starts the frame matched becomes the one the stores are taking,
         # and the next cycle's `go` must see its own count (else its group 0 would be
         # read in that cycle, whether or not it has arrived).
-        available = Signal(range(groups + 1))
-        gl, gc, gr = (Mux(behind[n] & running, groups, stores[n].delivered) if overlap
+        gl, gc, gr = (Mux(behind[n] & s.running, groups, stores[n].delivered) if overlap
                       else stores[n].delivered
                       for n in ("left", "center", "right"))
-        m.d.sync += available.eq(Mux(gl < gc, Mux(gl < gr, gl, gr), Mux(gc < gr, gc, gr)))
+        m.d.sync += s.available.eq(Mux(gl < gc, Mux(gl < gr, gl, gr), Mux(gc < gr, gc, gr)))
         if overlap:
             # The next frame may be taken once the one in flight is being matched (or is
             # through matching); its cameras take it as each ends the one before.
-            m.d.comb += self.ready.eq(idle | ((in_flight == 1) & (to_match == 0) &
-                                              (~running | ~newer)))
+            m.d.comb += self.ready.eq(s.idle | ((in_flight == 1) & (to_match == 0) &
+                                                (~s.running | ~newer)))
         else:
-            m.d.comb += self.ready.eq(idle & ~self.hold)
-        # The frame to take: the next one that starts once the matcher is ready (or the one
-        # starting in that very cycle); each camera's store captures it from its `first`.
-        with m.If(self.ready & ~armed):
-            m.d.sync += armed.eq(1)
-        given_up = Signal()
-        # Not in the cycle all three have taken a frame (a camera starting again then begins
-        # another). A capture for a frame given up in the same cycle is aborted (below), so
-        # that `given_up` is off the path to the stores' write enables.
-        m.d.comb += taking.eq((armed | self.ready) & ~took)
-        in_take = Signal()             # a `first` in this cycle belongs to the frame taken
-        m.d.comb += in_take.eq(Mux(opens, taking, gathering & for_take))
-        for k, (name, store) in enumerate(stores.items()):
-            m.d.comb += store.capture.eq(firsts[k] & in_take)
-            with m.If(store.capture):
-                m.d.sync += taken[name].eq(1)
-                if overlap:
-                    m.d.sync += [behind[name].eq(~idle), fresh[name].eq(~idle)]
-        # A frame being taken is given up when the cameras are out of step, or when one of
-        # them cuts it short (or runs it long) before the others have begun it.
-        # A store's frame spoilt after all three took it is the newest frame in flight.
-        being_taken = {name: taken[name] & ~took for name in stores}
-        late_spoilt = Signal()
-        m.d.comb += [
-            given_up.eq((self.skew & for_take) |
-                        Cat(*[store.spoilt & being_taken[name]
-                              for name, store in stores.items()]).any()),
-            late_spoilt.eq(Cat(*[store.spoilt & ~being_taken[name]
-                                 for name, store in stores.items()]).any()),
-        ]
-        with m.If(given_up & ~opens):
-            m.d.sync += for_take.eq(0)
-        for name, store in stores.items():
-            # A camera starting again begins the next frame, which is taken if the matcher
-            # is taking; every other capture of the frame given up is aborted.
-            renewed = store.capture & opens
-            with m.If(given_up):
-                m.d.sync += taken[name].eq(renewed)
-                if overlap:
-                    m.d.sync += fresh[name].eq(renewed & ~idle)
-            abort = given_up & (taken[name] | store.capture) & ~renewed
-            if overlap:
-                abort |= dropped & (fresh[name] | store.capture)
-            m.d.comb += store.abort.eq(abort)
-        start = Signal()               # matching of the next frame starts
-        # Not a frame being dropped (one blocked in the cycle the older one's matching ended),
-        # nor while blocks of the frame before are still in stages A-D: its last group's bank
-        # is marked full only when its last block is written, and the next frame's first
-        # group goes to the same bank when H / lanes is odd (found by a review, at P = 2).
-        a_valid = Signal()
-        b_valid = Signal()
-        b2_valid = Signal()
-        b3_valid = Signal()
-        c_valid = Signal()
-        d_valid = Signal()
-        m.d.comb += start.eq(~running & ~a_valid & ~b_valid & ~b2_valid & ~b3_valid & ~c_valid &
-                             ~d_valid &
-                             ((to_match != 0) | took) & ~dropped)
-        finished = Signal()            # the last pixel of a frame has left `o`
-        gone = Signal()                # ... after all three had taken it
-        m.d.comb += gone.eq(dropped & ((to_match != 0) | took))
-        m.d.sync += [
-            in_flight.eq(in_flight + took - finished - gone),
-            to_match.eq(to_match + took - start - gone),
-        ]
-        with m.If(took):
-            m.d.sync += [armed.eq(0), *[t.eq(0) for t in taken.values()]]
+            m.d.comb += self.ready.eq(s.idle & ~self.hold)
 
-        # The numbers of the frames in flight: taken (`pending`), matched, on `o`.
-        pending_number = Signal(FRAME_BITS)
-        matching_number = Signal(FRAME_BITS)
-        out_number = Signal(FRAME_BITS)
-        with m.If(took):
-            m.d.sync += pending_number.eq(target)
-        with m.If(start):
-            m.d.sync += matching_number.eq(Mux(to_match != 0, pending_number, target))
-        m.d.comb += self.frame.eq(out_number if overlap else target)
+        # Matching starts when a frame is admitted (or waiting), not a frame being dropped
+        # (one blocked in the cycle the older one's matching ended), nor while blocks of the
+        # frame before are still in stages A-D: its last group's bank is marked full only
+        # when its last block is written, and the next frame's first group goes to the same
+        # bank when H / lanes is odd (found by a review, at P = 2).
+        m.d.comb += s.start.eq(~s.running & ~Cat(*s.valid.values()).any() &
+                               ((to_match != 0) | admitted) & ~dropped)
+        gone = Signal()                # a frame dropped after all three had taken it
+        m.d.comb += gone.eq(dropped & ((to_match != 0) | admitted))
+        m.d.sync += [
+            in_flight.eq(in_flight + admitted - s.finished - gone),
+            to_match.eq(to_match + admitted - s.start - gone),
+        ]
+
+        # The numbers of the frames in flight: admitted and waiting (`queued`), matched, on
+        # `o`.
+        queued_number = Signal(FRAME_BITS)
+        with m.If(admitted):
+            m.d.sync += queued_number.eq(admission.number)
+        with m.If(s.start):
+            m.d.sync += s.matching_number.eq(Mux(to_match != 0, queued_number,
+                                                 admission.number))
+        m.d.comb += self.frame.eq(s.out_number if overlap else admission.number)
 
         # Which frames in flight are spoilt, oldest first (the one on `o` is the oldest).
         spoilt = [Signal(name=f"spoilt_{k}") for k in range(2)]
-        newest = Signal(range(2))      # index of the newest frame in flight after `took`
-        m.d.comb += newest.eq(Mux(took, in_flight, in_flight - 1))
-        updated = [Mux(took & (in_flight == k), 0, flag) | (late_spoilt & (newest == k))
+        newest = Signal(range(2))      # index of the newest frame in flight after `admitted`
+        m.d.comb += newest.eq(Mux(admitted, in_flight, in_flight - 1))
+        updated = [Mux(admitted & (in_flight == k), 0, flag) |
+                   (admission.late_spoilt & (newest == k))
                    for k, flag in enumerate(spoilt)]
-        with m.If(finished):
+        with m.If(s.finished):
             m.d.sync += [spoilt[0].eq(updated[1]), spoilt[1].eq(0)]
         with m.Else():
             m.d.sync += [flag.eq(value) for flag, value in zip(spoilt, updated)]
@@ -462,72 +387,27 @@ class Matcher(wiring.Component):
             # A newer frame's writes go only to the groups the matching of the older one is
             # through with (those below `group`; limits from registers only, for timing); a
             # store that would write another blocks it, and in the next cycle the newer
-            # frame is dropped whole: every store stops taking it.
+            # frame is dropped whole.
             for name, store in stores.items():
-                m.d.comb += [store.limit.eq(Mux(running & fresh[name], group, groups)),
-                             store.first_ok.eq(~running | (group != 0))]
+                m.d.comb += [store.limit.eq(Mux(s.running & fresh[name], s.group, groups)),
+                             store.first_ok.eq(~s.running | (s.group != 0))]
             m.d.sync += dropped.eq(Cat(*[store.blocked for store in stores.values()]).any())
             with m.If(dropped):
-                m.d.sync += [armed.eq(0), for_take.eq(0), *[t.eq(0) for t in taken.values()],
-                             *[f.eq(0) for f in fresh.values()]]
-            with m.If(start):
+                m.d.sync += [f.eq(0) for f in fresh.values()]
+            with m.If(s.start):
                 m.d.sync += [*[b.eq(0) for b in behind.values()],
                              *[f.eq(0) for f in fresh.values()]]
 
-        # --- result banks: two groups of D / V / M ----------------------------------------
-        pixel = data.StructLayout({"disparity": d_shape, "match": 1, "multi": 1})
-        banks = memory.Memory(shape=data.ArrayLayout(pixel, lanes), depth=2 * width, init=[],
-                              attrs=NO_COLLISIONS)
-        m.submodules.banks = banks
-        bank_write = banks.write_port()
-        bank_read = banks.read_port(domain="comb")
-        bank_data = Signal.like(bank_read.data, reset_less=True)   # the block RAM's register
-        full = Signal(2)               # bank b holds a matched group not yet sent
-
-        # --- stage A: addresses --------------------------------------------------------------
-        base = Signal(range(groups * width + 1))
-        x = Signal(range(width))
-        top = Signal(d_shape)          # the largest disparity of this cycle's block
-        column_top = Signal(d_shape)   # top of the column's first block: n(x) − 1
-        # n(x + 1) − 1 = min(near, far, max_step) (column_top_step of x + 1), with
-        # near = spp·x + 2·spp − 1 and far = spp·(W − 2 − x), x compared to constants only (the
-        # next column may start in the very next cycle): near <= far up to column `middle`,
-        # near <= max_step up to `near_end`, far <= max_step from `far_start` ((W − 3) // 2,
-        # Dmax − 1 and W − 2 − Dmax in the paper's rule).
-        def near_of(col):
-            return spp * col + 2 * spp - 1
-
-        def far_of(col):
-            return spp * (width - 2 - col)
-
-        middle = max((col for col in range(width) if near_of(col) <= far_of(col)), default=-1)
-        near_end = max((col for col in range(width) if near_of(col) <= top_step), default=-1)
-        far_start = min((col for col in range(width) if far_of(col) <= top_step),
-                        default=width)
-        next_top = Signal(d_shape)
-        m.d.comb += next_top.eq(Mux(x <= middle,
-                                    Mux(x <= near_end, spp * x + (2 * spp - 1), top_step),
-                                    Mux(x >= far_start, spp * (width - 2) - spp * x, top_step)))
-        first_top = column_top_step(c, 0)     # the first column of every group
-
-        bank = group[0]
-        go = Signal()
-        # (`available` is at most `groups`, and `group` is `groups` once a frame's last block
-        # has gone: a group below `available` is one of a frame running.)
-        m.d.comb += go.eq((group < available) & ~full.bit_select(bank, 1))
-        m.d.comb += self.busy.eq(go)
-
-        reads_r = stores["right"].read
-        reads_l = stores["left"].read
-        read_c = stores["center"].read[0]
-        disparities = [Signal(range(-p, top_step + 1), name=f"d_{j}") for j in range(p)]
-        m.d.comb += [d.eq(Cat(top, 0).as_signed() - j) for j, d in enumerate(disparities)]
-        # The offsets of each step (model.side_offsets): R(x − a), L(x + b).
-        if spp == 1:
-            offsets = [(d, d) for d in disparities]
-        else:
-            offsets = [(d >> 1, d - (d >> 1)) for d in disparities]
-
+    def _match(self, m, stores, s):
+        """The datapath: blocks of ``P`` disparities through :data:`MATCH_STAGES`, from the
+        frame stores to the result banks."""
+        c = self._config
+        width, lanes, p, top_step = c.width, c.lanes, c.parallel_disparities, c.max_step
+        spp = c.steps_per_pixel        # disparity steps per pixel
+        groups = self.groups
+        d_shape = match_layout(c)["disparity"].shape
+        word = word_layout(c)
+        d_step = Shape.cast(range(-p, top_step + 1))   # a disparity of a block
         # A block of P disparities as it moves through the stages.
         block_layout = data.StructLayout({
             "first": 1,          # first block of the column
@@ -535,16 +415,82 @@ class Matcher(wiring.Component):
             "last_column": 1,
             "x": range(width),
             "bank": 1,
-            "d": data.ArrayLayout(disparities[0].shape(), p),
+            "d": data.ArrayLayout(d_step, p),
         })
+        blocks = {stage: Signal(block_layout, name=f"{stage.lower()}_block")
+                  for stage in MATCH_STAGES[:MATCH_STAGES.index("C") + 1]}
+        valid = s.valid
 
-        # Stage A: this cycle's block registered, with the read addresses (so that no adder
-        # stands between a register and a block RAM's address).
-        a_block = Signal(block_layout)
+        # --- stage C: the AND3 gates (§4.3, 2 · lanes · P of them) on the three stores' words
+        # of the block's P disparities, and the D / V / M registers of the column ----------
+        right = [Signal(word, name=f"right_{k}", reset_less=True) for k in range(p)]
+        left = [Signal(word, name=f"left_{k}", reset_less=True) for k in range(p)]
+        centre = Signal(word, name="centre", reset_less=True)
+        block = blocks["C"]
+        hits = [[_and3(right[k][lane], centre[lane], left[k][lane]) & (block.d[k] >= 0)
+                 for k in range(p)]
+                for lane in range(lanes)]
+        column = [Signal(self._pixel, name=f"column_{lane}") for lane in range(lanes)]
+        for lane in range(lanes):
+            old = Signal(self._pixel, name=f"old_{lane}")
+            result = Signal(self._pixel, name=f"result_{lane}")
+            m.d.comb += old.eq(Mux(block.first, 0, column[lane]))
+            # Descending d: the first hit of the block is its largest d (§4.3: keep nearest).
+            any_hit, two_hits, first_hit = _first_hit(hits[lane], [block.d[k] for k in range(p)])
+            m.d.comb += [
+                result.match.eq(old.match | any_hit),
+                result.disparity.eq(Mux(old.match, old.disparity, first_hit)),
+                result.multi.eq(old.multi | two_hits | (old.match & any_hit)),
+            ]
+            with m.If(valid["C"]):
+                m.d.sync += column[lane].eq(result)
+
+        # --- stage D: a column's D / V / M into its bank, from the column registers (the
+        # bank's block RAMs may sit far from the gates) -------------------------------------
+        bank_write = s.bank_write
+        d_write = Signal()
+        d_addr = Signal.like(bank_write.addr)
+        ends_column = valid["C"] & block.last
+        m.d.sync += [
+            d_write.eq(ends_column),
+            d_addr.eq(block.bank * width + block.x),
+            s.set_full.eq(Mux(ends_column & block.last_column, 1 << block.bank, 0)),
+        ]
+        m.d.comb += [
+            bank_write.addr.eq(d_addr),
+            bank_write.en.eq(d_write),
+            bank_write.data.eq(Cat(*[col.as_value() for col in column])),
+        ]
+
+        # --- stage A: the schedule, and this cycle's block registered with the read addresses
+        # (so that no adder stands between a register and a block RAM's address) ------------
+        base = Signal(range(groups * width + 1))
+        x = Signal(range(width))
+        top = Signal(d_shape)          # the largest disparity of this cycle's block
+        column_top = Signal(d_shape)   # top of the column's first block: n(x) − 1
+        next_top = Signal(d_shape)
+        m.d.comb += next_top.eq(self._next_column_top(x))
+        first_top = column_top_step(c, 0)     # the first column of every group
+        bank = s.group[0]
+        go = Signal()
+        # (`available` is at most `groups`, and `group` is `groups` once a frame's last block
+        # has gone: a group below `available` is one of a frame running.)
+        m.d.comb += [go.eq((s.group < s.available) & ~s.full.bit_select(bank, 1)),
+                     self.busy.eq(go)]
+        reads_r, reads_l = stores["right"].read, stores["left"].read
+        read_c = stores["center"].read[0]
+        disparities = [Signal(d_step, name=f"d_{j}") for j in range(p)]
+        m.d.comb += [d.eq(Cat(top, 0).as_signed() - j) for j, d in enumerate(disparities)]
+        # The offsets of each step (model.side_offsets): R(x − a), L(x + b).
+        if spp == 1:
+            offsets = [(d, d) for d in disparities]
+        else:
+            offsets = [(d >> 1, d - (d >> 1)) for d in disparities]
+        a_block = blocks["A"]
         a_right = [Signal.like(r.addr, name=f"a_right_{k}") for k, r in enumerate(reads_r)]
         a_left = [Signal.like(r.addr, name=f"a_left_{k}") for k, r in enumerate(reads_l)]
         a_centre = Signal.like(read_c.addr)
-        m.d.sync += a_valid.eq(go)
+        m.d.sync += valid["A"].eq(go)
         with m.If(go):
             m.d.sync += [
                 a_block.first.eq(top == column_top),
@@ -558,100 +504,82 @@ class Matcher(wiring.Component):
                 a_centre.eq(base + x),
             ]
         for k in range(p):
-            m.d.comb += [reads_r[k].addr.eq(a_right[k]), reads_r[k].en.eq(a_valid),
-                         reads_l[k].addr.eq(a_left[k]), reads_l[k].en.eq(a_valid)]
-        m.d.comb += [read_c.addr.eq(a_centre), read_c.en.eq(a_valid)]
-
-        # Stage B's view of the block (registered with the reads).
-        b_block = Signal(block_layout)
-        m.d.sync += b_valid.eq(a_valid)
-        with m.If(a_valid):
-            m.d.sync += b_block.eq(a_block)
+            m.d.comb += [reads_r[k].addr.eq(a_right[k]), reads_r[k].en.eq(valid["A"]),
+                         reads_l[k].addr.eq(a_left[k]), reads_l[k].en.eq(valid["A"])]
+        m.d.comb += [read_c.addr.eq(a_centre), read_c.en.eq(valid["A"])]
+        # Within a column, disparities from the largest down; column by column; group by group.
         with m.If(go):
             with m.If(top < p):          # the column's last block
                 with m.If(x == width - 1):
-                    m.d.sync += [x.eq(0), base.eq(base + width), group.eq(group + 1)]
+                    m.d.sync += [x.eq(0), base.eq(base + width), s.group.eq(s.group + 1)]
                     # The first column of every group matches d = 0 only (and ½).
                     m.d.sync += [top.eq(first_top), column_top.eq(first_top)]
                 with m.Else():
                     m.d.sync += [x.eq(x + 1), top.eq(next_top), column_top.eq(next_top)]
             with m.Else():
                 m.d.sync += top.eq(top - p)
-        with m.If(start):
-            m.d.sync += [group.eq(0), base.eq(0), x.eq(0), top.eq(first_top),
+        with m.If(s.start):
+            m.d.sync += [s.group.eq(0), base.eq(0), x.eq(0), top.eq(first_top),
                          column_top.eq(first_top)]
-        at_end = Signal()              # this cycle's block is the frame's last
-        m.d.comb += at_end.eq((top < p) & (x == width - 1) & (group == groups - 1))
-        m.d.sync += [ended.eq(go & at_end), was_running.eq(start | running)]
+        # Matching the frame: from `start` to the cycle its last block goes (`go` at the
+        # frame's end, registered as `ended`), so that no flip-flop's reset hangs on `go`.
+        was_running = Signal()
+        ended = Signal()
+        at_end = (top < p) & (x == width - 1) & (s.group == groups - 1)
+        m.d.comb += s.running.eq(was_running & ~ended)
+        m.d.sync += [ended.eq(go & at_end), was_running.eq(s.start | s.running)]
 
-        # Stages B2, B3 and C: stage B's view and the reads registered three times more: a
-        # block RAM's clock-to-output time leaves no room for the gates in the same cycle, nor
-        # for a route across the chip (the P copies of the side stores spread over it), so
-        # each read lands in flip-flops that can sit beside its block RAM, then goes halfway,
-        # then to those of the gates.
-        b2_block = Signal(block_layout)
-        b3_block = Signal(block_layout)
-        c_block = Signal(block_layout)
-        m.d.sync += [b2_valid.eq(b_valid), b3_valid.eq(b2_valid), c_valid.eq(b3_valid)]
-        with m.If(b_valid):
-            m.d.sync += b2_block.eq(b_block)
-        with m.If(b2_valid):
-            m.d.sync += b3_block.eq(b2_block)
-        with m.If(b3_valid):
-            m.d.sync += c_block.eq(b3_block)
-        # The reads are taken in every cycle (plain flip-flops: no enable logic between the
-        # block RAM and them); stage C looks at them only when c_valid.
+        # --- stages B to C: each block moves on a stage a cycle, with its reads: the stores'
+        # data registers (B), then flip-flops once per stage up to the gates. A block RAM's
+        # clock-to-output time leaves no room for the gates in the same cycle, nor for a
+        # route across the chip (the P copies of the side stores spread over it), so each
+        # read lands in flip-flops that can sit beside its block RAM, then goes halfway, then
+        # to those of the gates. The reads are taken in every cycle (plain flip-flops: no
+        # enable logic between the block RAM and them); stage C looks at them only when valid.
+        for before, stage in zip(MATCH_STAGES, MATCH_STAGES[1:]):
+            m.d.sync += valid[stage].eq(valid[before])
+            if stage in blocks:
+                with m.If(valid[before]):
+                    m.d.sync += blocks[stage].eq(blocks[before])
         reads = [*reads_r, *reads_l, read_c]
-        landed = [Signal.like(r.data, name=f"landed_{k}") for k, r in enumerate(reads)]
-        midway = [Signal.like(r.data, name=f"midway_{k}") for k, r in enumerate(reads)]
-        taken_reads = [Signal.like(r.data, name=f"read_{k}") for k, r in enumerate(reads)]
-        m.d.sync += [*[near.eq(r.data) for near, r in zip(landed, reads)],
-                     *[mid.eq(near) for mid, near in zip(midway, landed)],
-                     *[far.eq(mid) for far, mid in zip(taken_reads, midway)]]
-        right_data, left_data = taken_reads[:p], taken_reads[p:2 * p]
-        centre_data = taken_reads[-1]
+        carried = [r.data for r in reads]
+        for stage in MATCH_STAGES[MATCH_STAGES.index("B") + 1:MATCH_STAGES.index("C")]:
+            landed = [Signal(word, name=f"{stage.lower()}_read_{k}", reset_less=True)
+                      for k in range(len(reads))]
+            m.d.sync += [reg.eq(value) for reg, value in zip(landed, carried)]
+            carried = landed
+        m.d.sync += [reg.eq(value) for reg, value in zip([*right, *left, centre], carried)]
 
-        # --- stage C: the AND3 gates and the D / V / M registers of the column -------------
-        centre = centre_data
-        state = [Signal(pixel, name=f"column_{lane}") for lane in range(lanes)]
-        result = [Signal(pixel, name=f"result_{lane}") for lane in range(lanes)]
-        for lane in range(lanes):
-            hits = []
-            for k in range(p):
-                r = right_data[k][lane].as_value()
-                l_ = left_data[k][lane].as_value()
-                gate = (r & centre[lane].as_value() & l_).any()  # OR over polarity
-                hits.append(gate & (c_block.d[k] >= 0))
-            old = Signal(pixel, name=f"old_{lane}")
-            m.d.comb += old.eq(Mux(c_block.first, 0, state[lane]))
-            # Descending d: the first hit of the block is its largest d (§4.3: keep nearest).
-            any_hit, two_hits, first_hit = _first_hit(hits, [c_block.d[k] for k in range(p)])
-            m.d.comb += [
-                result[lane].match.eq(old.match | any_hit),
-                result[lane].disparity.eq(Mux(old.match, old.disparity, first_hit)),
-                result[lane].multi.eq(old.multi | two_hits | (old.match & any_hit)),
-            ]
-            with m.If(c_valid):
-                m.d.sync += state[lane].eq(result[lane])
+    def _next_column_top(self, x):
+        """``n(x + 1) − 1``, the top step of the column after ``x``, with ``x`` compared to
+        constants only (the next column may start in the very next cycle)."""
+        c = self._config
+        width, spp, top_step = c.width, c.steps_per_pixel, c.max_step
+        # n(x + 1) − 1 = min(near, far, max_step) (column_top_step of x + 1), with
+        # near = spp·x + 2·spp − 1 and far = spp·(W − 2 − x): near <= far up to column
+        # `middle`, near <= max_step up to `near_end`, far <= max_step from `far_start`
+        # ((W − 3) // 2, Dmax − 1 and W − 2 − Dmax in the paper's rule).
+        def near_of(col):
+            return spp * col + 2 * spp - 1
 
-        # --- stage D: a column's D / V / M into its bank, from the column registers (the
-        # bank's block RAMs may sit far from the gates) -------------------------------------
-        d_write = Signal()
-        d_addr = Signal.like(bank_write.addr)
-        set_full = Signal(2)
-        m.d.sync += [
-            d_valid.eq(c_valid),
-            d_write.eq(c_valid & c_block.last),
-            d_addr.eq(c_block.bank * width + c_block.x),
-            set_full.eq(Mux(c_valid & c_block.last & c_block.last_column, 1 << c_block.bank, 0)),
-        ]
-        m.d.comb += [
-            bank_write.addr.eq(d_addr),
-            bank_write.en.eq(d_write),
-            bank_write.data.eq(Cat(*[s.as_value() for s in state])),
-        ]
+        def far_of(col):
+            return spp * (width - 2 - col)
 
-        # --- output: the banks in raster order ----------------------------------------------
+        middle = max((col for col in range(width) if near_of(col) <= far_of(col)), default=-1)
+        near_end = max((col for col in range(width) if near_of(col) <= top_step), default=-1)
+        far_start = min((col for col in range(width) if far_of(col) <= top_step),
+                        default=width)
+        return Mux(x <= middle,
+                   Mux(x <= near_end, spp * x + (2 * spp - 1), top_step),
+                   Mux(x >= far_start, spp * (width - 2) - spp * x, top_step))
+
+    def _output(self, m, s):
+        """The banks read out in raster order through :data:`OUTPUT_STAGES`, onto ``o``."""
+        c = self._config
+        width, lanes, groups = c.width, c.lanes, self.groups
+        pixel = self._pixel
+        bank_read, bank_write = s.bank_read, s.bank_write
+        bank_data = Signal.like(bank_read.data, reset_less=True)   # the block RAM's register
         # Three stages that advance together: the bank read (`read_valid`, with the lane and
         # `first` of the pixel being read), the word register (a block RAM's output feeds no
         # logic) and the output register, which takes the word's lane, so that `o` leaves
@@ -672,7 +600,7 @@ class Matcher(wiring.Component):
         has_next = Signal()
         m.d.comb += [
             advance.eq(~self.o.valid | self.o.ready),
-            has_next.eq(~idle & (out_group < groups) & full.bit_select(out_bank, 1)),
+            has_next.eq(~s.idle & (out_group < groups) & s.full.bit_select(out_bank, 1)),
             bank_read.addr.eq(out_bank * width + out_x),
         ]
         # (Read only when a pixel is read out: a bank being filled is never read.)
@@ -698,7 +626,7 @@ class Matcher(wiring.Component):
                 at_first = (out_group == 0) & (out_lane == 0) & (out_x == 0)
                 m.d.sync += [read_lane.eq(out_lane), read_first.eq(at_first)]
                 with m.If(at_first):
-                    m.d.sync += out_number.eq(matching_number)
+                    m.d.sync += s.out_number.eq(s.matching_number)
                 with m.If(out_x == width - 1):
                     m.d.sync += out_x.eq(0)
                     with m.If(out_lane == lanes - 1):
@@ -708,10 +636,9 @@ class Matcher(wiring.Component):
                         m.d.sync += out_lane.eq(out_lane + 1)
                 with m.Else():
                     m.d.sync += out_x.eq(out_x + 1)
-        m.d.sync += full.eq((full | set_full) & ~clear_full)
+        m.d.sync += s.full.eq((s.full | s.set_full) & ~clear_full)
         # The frame is done when its last pixel has been taken from `o`.
-        m.d.comb += finished.eq(~idle & (out_group == groups) & ~read_valid & ~word_valid &
-                                advance)
-        with m.If(finished):
+        m.d.comb += s.finished.eq(~s.idle & (out_group == groups) & ~read_valid & ~word_valid &
+                                  advance)
+        with m.If(s.finished):
             m.d.sync += out_group.eq(0)
-        return m

@@ -1,0 +1,81 @@
+"""The matcher's schedule: its stages by name, and the cycles they take (§4.3).
+
+The cycle counts of :class:`~trinocular.hdl.matcher.Matcher` and
+:class:`~trinocular.hdl.core.StereoCore` are derived here from the stage names, so that a
+stage added to the datapath is one edit of :data:`MATCH_STAGES` (or of the other two).
+"""
+
+__all__ = ["MATCH_STAGES", "OUTPUT_STAGES", "INPUT_STAGES", "column_top_step",
+           "column_disparities", "matching_cycles_per_group", "group_schedule",
+           "cycles_per_frame"]
+
+#: The stages of the datapath a block of ``P`` disparities goes through, one a cycle (the
+#: table in :class:`~trinocular.hdl.matcher.Matcher`). The schedule (:func:`group_schedule`)
+#: counts them, and the datapath carries the stores' reads through every stage between ``B``
+#: and ``C``.
+MATCH_STAGES = ("A", "B", "B2", "B3", "C", "D")
+
+#: The read-out of a result bank onto ``o``: the bank read, the word register, the output
+#: register.
+OUTPUT_STAGES = ("bank read", "word", "output")
+
+#: From a pixel on a camera's segment stream to its group counted as delivered: the
+#: matcher's input register, the centre's widening (its last column is written a cycle
+#: late), the frame stores' write register and the registered count of delivered groups.
+INPUT_STAGES = ("input", "widening", "store write", "delivered count")
+
+
+def column_top_step(config, x):
+    """The largest disparity step column ``x`` is matched at: the largest ``s <= max_step``
+    whose offsets (``model.side_offsets``: ``a = ⌊s/k⌋``, ``b = ⌈s/k⌉`` for ``k`` steps per
+    pixel) keep ``x − a`` and ``x + b`` in the row: ``min(k·x + k − 1, k·(W−1−x), max_step)``,
+    ``min(x, W−1−x, Dmax)`` in the paper's rule."""
+    k = config.steps_per_pixel
+    return min(k * x + k - 1, k * (config.width - 1 - x), config.max_step)
+
+
+def column_disparities(config, x):
+    """How many disparity steps column ``x`` is matched at: ``0 … column_top_step(x)``."""
+    return column_top_step(config, x) + 1
+
+
+def matching_cycles_per_group(config):
+    """``S = Σ_x ceil(n(x) / P)``: cycles of matching per row group (:class:`Matcher`)."""
+    p = config.parallel_disparities
+    return sum(-(-column_disparities(config, x) // p) for x in range(config.width))
+
+
+def group_schedule(config, arrivals):
+    """Cycles from the first cycle of matching to a frame's last output (inclusive), for row
+    groups that can be matched from ``arrivals[g]`` cycles on (``o`` always ready).
+
+    The matcher's rules, cycle for cycle: group ``g``'s matching (``S`` cycles) starts once it
+    has arrived, group ``g − 1``'s matching is through, and the result bank it shares with
+    group ``g − 2`` has been read out (the cycle after that group's last read); a bank is full
+    ``len(MATCH_STAGES)`` (six) cycles after the last matching cycle of its group; its ``R``
+    pixels are read one a cycle once it is full and the group before has been read; the last
+    read leaves ``o`` ``len(OUTPUT_STAGES)`` (three) cycles later. When ``S`` and ``R`` differ
+    by six or more this is ``S + (G − 1) · max(S, R) + R + 9`` for groups
+    all there (:func:`cycles_per_frame`); closer, the banks hold the matching back (found by
+    fuzzing).
+    """
+    s = matching_cycles_per_group(config)
+    r = config.lanes * config.width
+    match_start, read_end = [], []
+    for g, arrival in enumerate(arrivals):
+        start = arrival
+        if g >= 1:
+            start = max(start, match_start[g - 1] + s)
+        if g >= 2:
+            start = max(start, read_end[g - 2] + 1)
+        match_start.append(start)
+        read = start + s + len(MATCH_STAGES)        # the bank is full
+        if g >= 1:
+            read = max(read, read_end[g - 1] + 1)
+        read_end.append(read + r - 1)
+    return read_end[-1] + len(OUTPUT_STAGES) + 1 - arrivals[0]
+
+
+def cycles_per_frame(config):
+    """:attr:`Matcher.cycles_per_frame`: :func:`group_schedule` with every group there."""
+    return group_schedule(config, [0] * (config.height // config.lanes))
