@@ -4,7 +4,7 @@ import pytest
 
 from trinocular.hdl.admission import FrameAdmission
 from trinocular.hdl.config import StereoConfig
-from trinocular.sim.drive import simulate
+from trinocular.sim.gateware.stimulus import simulate
 
 SKEW = 4
 CONFIG = StereoConfig(width=32, height=24, max_disparity=8, max_camera_skew=SKEW)

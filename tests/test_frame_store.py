@@ -6,7 +6,7 @@ import pytest
 from trinocular.hdl import memories
 from trinocular.hdl.config import StereoConfig
 from trinocular.hdl.frame_store import FrameStore
-from trinocular.sim.drive import simulate
+from trinocular.sim.gateware.stimulus import simulate
 from trinocular.sim.model import widen
 
 #: The smallest frames with more than one row group and more than one lane.
