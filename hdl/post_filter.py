@@ -18,7 +18,7 @@ from .tables import (
 )
 
 __all__ = ["PostFilter", "result_layout", "histogram_layout", "histogram_fields",
-           "max_cycles_to_done"]
+           "max_cycles_to_done", "readout_cycles"]
 
 
 def result_layout(config):
@@ -61,6 +61,11 @@ def max_cycles_to_done(config):
     # d* + w − min_disparity + 2 (one of them the read's), the table lookup, the `done`
     # register. Finding nothing takes w + 2 cycles less.
     return config.max_step - config.min_step + 2 * config.histogram_window + 11
+
+
+def readout_cycles(config):
+    """:attr:`PostFilter.readout_cycles` of ``config``: one bin a cycle."""
+    return config.disparities
 
 
 class PostFilter(wiring.Component):
@@ -146,7 +151,7 @@ class PostFilter(wiring.Component):
     @property
     def readout_cycles(self):
         """Cycles of the histogram read-out after ``done``."""
-        return self._config.disparities
+        return readout_cycles(self._config)
 
     def elaborate(self, platform):
         m = Module()

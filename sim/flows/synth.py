@@ -23,7 +23,7 @@ from amaranth.back import rtlil
 
 from ...hdl.core import map_cycles_per_frame
 from ...hdl.matcher import matching_cycles_per_group
-from ...hdl.post_filter import PostFilter
+from ...hdl.post_filter import max_cycles_to_done, readout_cycles
 from ..result import InputError
 from .export import UNITS, make_unit, ports_of, to_verilog
 from .tools import StepFailed, find_tool, prepare_tool, reporter, run_step
@@ -53,9 +53,7 @@ def cycles_per_frame(config):
     """Clock cycles the core spends on one frame: from its first pixel to the end of the
     histogram read-out, for cameras without gaps (:attr:`StereoCore.map_cycles_per_frame`,
     the post filter's worst case to ``done``, and ``Dmax + 1`` cycles of read-out)."""
-    post_filter = PostFilter(config)
-    return (map_cycles_per_frame(config) + post_filter.max_cycles_to_done +
-            post_filter.readout_cycles)
+    return map_cycles_per_frame(config) + max_cycles_to_done(config) + readout_cycles(config)
 
 
 def frame_period_cycles(config):
@@ -71,8 +69,7 @@ def frame_period_cycles(config):
         return cycles_per_frame(config)
     groups = config.height // config.lanes
     pace = groups * max(matching_cycles_per_group(config), config.lanes * config.width)
-    post_filter = PostFilter(config)
-    busy = post_filter.max_cycles_to_done + post_filter.readout_cycles
+    busy = max_cycles_to_done(config) + readout_cycles(config)
     return max(pace, config.width * config.height + busy)
 
 
