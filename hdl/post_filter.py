@@ -361,8 +361,8 @@ class PostFilter(wiring.Component):
         s.low = Signal(range(dmax + 1), name="low")     # down to this one
         s.readout = Signal(range(dmax + 2), name="readout")
         # With the geometry check the foot and head pixels of the window are summed as Hw is.
-        # upright: stage 1's bin stands; the candidate's.
-        s.upright = [Signal(name="upright_0"), Signal(name="upright_1")]
+        # upright: the candidate's window stands.
+        s.upright = Signal(name="upright")
         support_shape = range(SUPPORT_MAX * (2 * w + 1) + 1)
         s.support_sums = {name: Signal(support_shape, name=f"{name}_sum")
                           for name in (("feet", "heads") if c.geometry_check else ())}
@@ -380,7 +380,7 @@ class PostFilter(wiring.Component):
                      s.rising.eq(0),
                      s.running_sum.eq(0), s.found.eq(0),
                      *[k.eq(0) for k in s.keys],
-                     *([u.eq(0) for u in s.upright] if c.geometry_check else []),
+                     *([s.upright.eq(0)] if c.geometry_check else []),
                      *[total.eq(0) for total in s.support_sums.values()]]
 
     def _scan(self, m, ports, s):
@@ -417,17 +417,17 @@ class PostFilter(wiring.Component):
         if c.geometry_check:
             # Stage 1's window stands on the road: enough foot pixels and enough head pixels
             # (docs/model.md §3.1).
+            # The comparison reads the registered sums, stage 1's window a cycle back, which is
+            # the candidate's when `upright` is used: no adder in front of the comparators.
             k = c.standing_pixels
-            m.d.sync += [
-                s.upright[0].eq(Cat(*[window_sum(total, name) >= k
-                                      for name, total in s.support_sums.items()]).all()),
-                s.upright[1].eq(s.upright[0]),
-            ]
+            for name, total in s.support_sums.items():
+                window_sum(total, name)
+            m.d.sync += s.upright.eq(Cat(*[total >= k for total in s.support_sums.values()]).all())
         else:
-            m.d.comb += s.upright[1].eq(1)
+            m.d.comb += s.upright.eq(1)
         # The peak rule at the candidate d + 1: key(d+1) > key(d+2), >= key(d).
         passes = (s.strong & s.rising & (s.keys[1].as_value() >= s.keys[0].as_value()) &
-                  s.candidate_ok & s.upright[1])
+                  s.candidate_ok & s.upright)
         with m.If(passes):
             m.d.sync += [s.found.eq(1), s.peak.eq(s.candidate), s.peak_count.eq(s.keys[1].hw),
                          s.d0.eq(s.probe_start), s.high.eq(s.probe_start),
