@@ -9,7 +9,7 @@ from dataclasses import asdict, dataclass, fields, replace
 
 from .tables import SUPPORT_MAX
 
-__all__ = ["StereoConfig", "MAX_SIZE", "PRESETS", "DEFAULT_PRESET", "require_config"]
+__all__ = ["StereoConfig", "MAX_SIZE", "PRESETS", "DEFAULT_PRESET", "MATCHERS", "require_config"]
 
 #: Largest frame side the address counters are sized for.
 MAX_SIZE = 4096
@@ -58,6 +58,12 @@ class StereoConfig:
         its last row groups are still being matched (default False: only when idle). With a
         matcher that keeps pace with the cameras this takes every frame of free-running
         cameras; a new frame whose writes would reach rows not yet matched is dropped whole.
+    matcher : str
+        ``"paper"`` (default): the paper's schedule, frame stores and row groups
+        (:class:`~trinocular.hdl.matcher.Matcher`, ``lanes``, ``parallel_disparities`` and
+        ``overlap_frames`` apply); ``"streaming"``: every disparity each cycle as the pixels
+        arrive, no frame stores, every frame taken
+        (:class:`~trinocular.hdl.streaming_matcher.StreamingMatcher`). The same maps.
     max_camera_skew : int
         Most clock cycles between the first and the last of the three cameras' start of a
         frame (their ``first`` pixels, as they reach the matcher; default 256). Cameras
@@ -140,6 +146,7 @@ class StereoConfig:
     lanes: int = 8
     parallel_disparities: int = 1
     overlap_frames: bool = False
+    matcher: str = "paper"
     max_camera_skew: int = 256
     gradient_threshold: int = 6
     dark_level: int = 8
@@ -167,6 +174,9 @@ class StereoConfig:
         for name in ("half_disparities", "overlap_frames"):
             if not isinstance(getattr(self, name), bool):
                 raise TypeError(f"{name} must be True or False, not {getattr(self, name)!r}")
+        if self.matcher not in MATCHERS:
+            raise ValueError(f"matcher must be one of {', '.join(MATCHERS)}, not "
+                             f"{self.matcher!r}")
         _check_int("max_camera_skew", self.max_camera_skew, 0, 65535)
         _check_int("gradient_threshold", self.gradient_threshold, 0, 62)
         _check_int("dark_level", self.dark_level, 1, 127)
@@ -298,6 +308,9 @@ class StereoConfig:
             data["roi"] = tuple(data["roi"])
         return cls(**data)
 
+
+#: The matchers ``StereoConfig.matcher`` names.
+MATCHERS = ("paper", "streaming")
 
 #: Named sets of fields over the defaults, each stating every field in which they differ.
 #: ``robust`` (the defaults, :data:`DEFAULT_PRESET`): the half preset with the geometry check of

@@ -11,6 +11,8 @@ from .matcher import CAMERA_FLAGS, FRAME_BITS, Matcher, match_layout
 from .post_filter import PostFilter, histogram_layout, result_layout
 from .raster import input_layout, raster_signature
 from .schedule import INPUT_STAGES, group_schedule
+from .streaming_matcher import StreamingMatcher
+from .streaming_matcher import map_cycles as streaming_map_cycles
 
 __all__ = ["StereoCore", "CAMERAS", "ERROR_LAYOUT", "latest_layout", "map_cycles_per_frame"]
 
@@ -35,6 +37,8 @@ def latest_layout(config):
 def map_cycles_per_frame(config):
     """:attr:`StereoCore.map_cycles_per_frame` of ``config``."""
     latency, pipeline_cycles = extractor_timing(config)   # from its units
+    if config.matcher == "streaming":
+        return streaming_map_cycles(config, latency + pipeline_cycles)
     group = config.lanes * config.width
     arrivals = [g * group for g in range(config.height // config.lanes)]
     return (group + latency + pipeline_cycles + len(INPUT_STAGES) +
@@ -125,7 +129,8 @@ class StereoCore(wiring.Component):
     def __init__(self, config):
         self._config = require_config(config)
         self.extractors = {camera: FeatureExtractor(config) for camera in CAMERAS}
-        self.matcher = Matcher(config)
+        self.matcher = (StreamingMatcher(config) if config.matcher == "streaming" else
+                        Matcher(config))
         self.post_filter = PostFilter(config)
         camera = In(raster_signature(input_layout(8)))
         super().__init__({
@@ -180,7 +185,10 @@ class StereoCore(wiring.Component):
         # still busy with the last one: it waits (the post filter's `busy` rises only after a
         # frame's last pixel has left, so no pixel offered on `o` is ever withdrawn).
         # Without, the matcher does not take a frame while the post filter is busy (`hold`).
-        held = post.busy if self._config.overlap_frames else 0
+        # The streaming matcher sends every frame, the next one's map right behind the last:
+        # it waits as with overlap_frames.
+        overlapping = self._config.overlap_frames or self._config.matcher == "streaming"
+        held = post.busy if overlapping else 0
         m.d.comb += [
             o_ready.eq(self.o.ready),
             self.o.payload.eq(matcher.o.payload),

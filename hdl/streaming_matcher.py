@@ -14,9 +14,11 @@ from amaranth.lib.wiring import In, Out
 
 from .config import require_config
 from .matcher import CAMERA_FLAGS, FRAME_BITS, match_layout
+from .post_filter import max_cycles_to_done, readout_cycles
 from .raster import EDGE_LAYOUT, input_layout, raster_signature
 
-__all__ = ["StreamingMatcher", "step_offsets", "alignment_depth", "tree_stages"]
+__all__ = ["StreamingMatcher", "step_offsets", "alignment_depth", "tree_stages", "map_cycles",
+           "window_delay", "pipeline_latency"]
 
 #: The cameras, in the order of their ports.
 CAMERAS = ("left", "center", "right")
@@ -36,14 +38,39 @@ def step_offsets(config, step):
 
 
 def alignment_depth(config):
-    """Entries of each camera's alignment FIFO, ``max_camera_skew + width + 2``.
+    """Entries of each camera's alignment FIFO: ``max_camera_skew + W + busy + 2``, ``busy``
+    the post filter's cycles after a frame (``max_cycles_to_done + readout_cycles``).
 
-    With ``o`` always ready a camera may start up to ``depth − 3`` cycles, ``max_camera_skew +
-    width − 1``, after the earliest: the pixels the others send meanwhile, and in the three
-    cycles a pixel takes from a camera to the join, fit. The ``width`` beyond
-    ``max_camera_skew`` is the budget of back-pressure on ``o``: cycles it may be held off
-    beyond what the cameras' own gaps give back, less any skew beyond ``max_camera_skew``."""
-    return config.max_camera_skew + config.width + 2
+    With ``o`` always ready a camera may start up to ``depth − 3`` cycles after the earliest:
+    the pixels the others send meanwhile, and in the three cycles a pixel takes from a camera
+    to the join, fit. The rest is the budget of back-pressure on ``o``: in the core, the post
+    filter holds the next frame's map for ``busy`` cycles after a frame (frames back to back
+    pass whole), and ``o`` may be held off ``W`` cycles more beyond what the cameras' own gaps
+    give back, less any skew beyond ``max_camera_skew``."""
+    busy = max_cycles_to_done(config) + readout_cycles(config)
+    return config.max_camera_skew + config.width + busy + 2
+
+
+def map_cycles(config, extractor_cycles):
+    """Cycles from a frame's first camera pixel to its last result on ``o`` (both counted),
+    for cameras in step without gaps and ``o`` always ready: the frame's ``W · H`` pixels, the
+    feature extractor's ``extractor_cycles`` (its latency and pipeline), and ``2 + delay +
+    latency`` through this unit."""
+    # The last camera pixel in cycle W·H − 1, its segment E cycles later, its result 2 + delay
+    # + latency after that; both ends counted.
+    return (config.width * config.height + extractor_cycles + 2 + window_delay(config) +
+            pipeline_latency(config))
+
+
+def window_delay(config):
+    """:attr:`StreamingMatcher.delay` of ``config``: ``max(b_max, 1)``, Dmax."""
+    return max(step_offsets(config, config.max_step)[1], 1)
+
+
+def pipeline_latency(config):
+    """:attr:`StreamingMatcher.latency` of ``config``: the taken register, the chains, the hit
+    register, :func:`tree_stages` and the output register."""
+    return 4 + tree_stages(config)
 
 
 def tree_stages(config):
@@ -167,16 +194,21 @@ class StreamingMatcher(wiring.Component):
         return self._config
 
     @property
+    def matching_cycles_per_frame(self):
+        """Cycles of matching per frame: one position a cycle, ``W · H``."""
+        return self._config.width * self._config.height
+
+    @property
     def delay(self):
         """Positions between the centre pixel being matched and the newest pixel taken."""
-        return max(step_offsets(self._config, self._config.max_step)[1], 1)
+        return window_delay(self._config)
 
     @property
     def latency(self):
         """Cycles from the cycle in which the position ``delay`` after a pixel is taken from the
         FIFOs to the first cycle of that pixel's result on ``o`` (``o`` ready): the taken
         register, the chains, the hit register, the tree's stages and the output register."""
-        return 4 + tree_stages(self._config)
+        return pipeline_latency(self._config)
 
     def elaborate(self, platform):
         m = Module()
@@ -346,7 +378,7 @@ class StreamingMatcher(wiring.Component):
         joined = Signal(FRAME_BITS)
         with m.If(take & firsts["center"]):
             m.d.sync += joined.eq(joined + 1)
-        with m.If(self.o.valid & self.o.ready & self.o.payload.first):
+        with m.If(en & stage_valid & stage_first):      # with the first result on `o`
             m.d.sync += self.frame.eq(joined)
 
         # --- faults: what spoils the frame being taken, final once its last pixel is taken ---

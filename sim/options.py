@@ -10,7 +10,7 @@ import argparse
 from dataclasses import fields
 from pathlib import Path
 
-from ..hdl.config import DEFAULT_PRESET, PRESETS, StereoConfig
+from ..hdl.config import DEFAULT_PRESET, MATCHERS, PRESETS, StereoConfig
 from . import backends
 from .result import InputError
 
@@ -29,6 +29,9 @@ FIELD_HELP = {
     "lanes": "rows matched in parallel per polarity (the paper: 8)",
     "parallel_disparities": "disparities matched in parallel",
     "overlap_frames": "take the next frame while the last is matched (yes or no)",
+    "matcher": "paper (frame stores, row groups: the paper's schedule) or streaming (every "
+               "disparity each cycle as the pixels arrive, no frame stores; experimental: "
+               "camera faults can hang it, docs/gateware.md)",
     "max_camera_skew": "most cycles between the cameras' frame starts (0-65535)",
     "gradient_threshold": "thinning threshold T on the 7-bit gradient magnitude (0-62)",
     "dark_level": "7-bit column-sum level below which Sobel replaces Sobel-Ratio",
@@ -110,6 +113,11 @@ def add_config_flags(parser):
     defaults = StereoConfig()
     for f in fields(StereoConfig):
         default = getattr(defaults, f.name)
+        if f.type is str:
+            group.add_argument(f"--{f.name}", dest=f"config_{f.name}", choices=MATCHERS,
+                               default=argparse.SUPPRESS,
+                               help=f"{FIELD_HELP[f.name]} (default {default})")
+            continue
         kind = {int: parse_int, float: parse_float, bool: parse_bool}.get(f.type)
         if kind is None:
             kind = parse_roi if f.name == "roi" else parse_optional_float

@@ -5,6 +5,8 @@ import numpy as np
 import pytest
 
 from trinocular.hdl.config import StereoConfig
+from trinocular.hdl.core import StereoCore
+from trinocular.hdl.post_filter import PostFilter
 from trinocular.hdl.streaming_matcher import (
     StreamingMatcher,
     alignment_depth,
@@ -12,10 +14,11 @@ from trinocular.hdl.streaming_matcher import (
     tree_stages,
 )
 from trinocular.sim import model
+from trinocular.sim.gateware.core_runner import run_core
 from trinocular.sim.gateware.units import run_streaming_matcher
 
 from conftest import SMALL, SMALL_PAPER
-from helpers import CAMERAS, call
+from helpers import CAMERAS, assert_frame_equals_model, call, random_triplets
 
 WIDE = StereoConfig.preset("paper", width=64, height=32, max_disparity=12)
 
@@ -129,7 +132,8 @@ def test_offsets_and_stages():
     assert tree_stages(SMALL_PAPER.replace(max_disparity=0, min_disparity=0)) == 0
     assert tree_stages(StereoConfig.preset("paper")) == 4        # 97 steps: 7 levels
     assert tree_stages(StereoConfig()) == 4                      # 193 steps: 8 levels
-    assert alignment_depth(SMALL) == SMALL.max_camera_skew + SMALL.width + 2
+    busy = PostFilter(SMALL).max_cycles_to_done + PostFilter(SMALL).readout_cycles
+    assert alignment_depth(SMALL) == SMALL.max_camera_skew + SMALL.width + busy + 2
     dut = StreamingMatcher(StereoConfig())
     assert dut.delay == 96 and dut.latency == 8
 
@@ -146,3 +150,47 @@ def test_the_command_writes_its_verilog(tmp_path, capsys):
     assert status == 0, err
     text = out.read_text()
     assert "module trinocular_streaming_matcher" in text and "overflow" in text
+
+
+# --- in the core: StereoConfig.matcher = "streaming" ------------------------------------------
+
+STREAMING = SMALL.replace(matcher="streaming")
+
+
+def test_the_core_with_it_equals_the_model(small_images):
+    triplets = [small_images[k] for k in ("road", "tsukuba", "random")]
+    frames = run_core(STREAMING, triplets, features=True, max_cycles=100_000)
+    assert [f["frame"] for f in frames] == [1, 2, 3]
+    for frame, triplet in zip(frames, triplets):
+        assert not frame["fault"]
+        assert_frame_equals_model(STREAMING, frame, triplet)
+    core = StereoCore(STREAMING)
+    assert frames[0]["map_cycles"] == core.map_cycles_per_frame
+
+
+@pytest.mark.parametrize("config", [STREAMING, STREAMING.replace(
+    width=64, height=32, max_disparity=12, half_disparities=False, histogram_threshold=8,
+    min_object_height_m=0.3, camera_height_m=0.4)], ids=["32x24-robust", "64x32-geometry"])
+def test_every_frame_of_free_running_cameras_is_reported(config):
+    # The cameras send frames back to back, one pixel a clock, without waiting for `ready`:
+    # the paper's matcher drops most of them; this one reports every frame, each exact, while
+    # the post filter's read-out holds the next frame's map (the FIFOs take it).
+    triplets = random_triplets(config, 4, seed=config.width)
+    frames = run_core(config, triplets, wait_ready=False, max_cycles=100_000)
+    assert [f["frame"] for f in frames] == [1, 2, 3, 4]
+    for frame, triplet in zip(frames, triplets):
+        assert not frame["fault"]
+        assert_frame_equals_model(config, frame, triplet)
+
+
+def test_gaps_skew_and_back_pressure_in_the_core(small_images):
+    triplets = [small_images["tsukuba"], small_images["road"]]
+    frames = run_core(STREAMING, triplets, gaps=0.3, stalls=0.3, seed=4, max_cycles=100_000)
+    assert [f["frame"] for f in frames] == [1, 2]
+    for frame, triplet in zip(frames, triplets):
+        assert_frame_equals_model(STREAMING, frame, triplet)
+
+
+def test_the_config_field_is_checked():
+    with pytest.raises(ValueError, match="matcher must be one of paper, streaming"):
+        SMALL.replace(matcher="fast")

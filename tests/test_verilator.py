@@ -281,3 +281,21 @@ def test_verilated_tracker_takes_long_gaps_as_the_amaranth_driver_does():
     want = [o for o, _ in run_tracker(FULL, TrackerParams(), inputs, gaps=0.99)]
     got = verilated.run_tracker(FULL, TrackerParams(), inputs, gaps=0.99, quiet=True)
     assert [o for o, _ in got] == want
+
+
+def test_full_frame_of_the_streaming_matcher_equals_the_model():
+    # The streaming matcher in the core at 256 x 256 under Verilator: every map (D, M, the
+    # histogram, the feet and heads of the geometry check) equal to the model's and to what
+    # the paper's matcher gives, with gaps and back-pressure; one pixel a clock, so the frame
+    # takes about W · H cycles, not the paper matcher's 993 442.
+    streaming = StereoConfig(matcher="streaming")
+    scene = render_scene(streaming, SceneSpec(lead_distance_m=20.0, seed=6, clutter="light"))
+    images = (scene.left, scene.center, scene.right)
+    reference = api.run(streaming, *images, backend="numpy")
+    result = api.run(streaming, *images, backend="verilator", gaps=0.1, stalls=0.1, seed=2)
+    assert_same_maps(result, reference)
+    assert result.found and abs(result.nearest_disparity - 9.6) <= 1
+    plain = verilated.run(streaming, *images, quiet=True)
+    assert plain["map_cycles"] == StereoCore(streaming).map_cycles_per_frame
+    # W · H, the extractors' 3W + 11 and the unit's 2 + Dmax + latency: 66 421 at 256 x 256.
+    assert plain["map_cycles"] < 1.02 * streaming.width * streaming.height
