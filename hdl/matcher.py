@@ -24,7 +24,8 @@ from .schedule import (
 
 __all__ = ["Matcher", "match_layout", "column_top_step", "column_disparities",
            "matching_cycles_per_group", "group_schedule", "cycles_per_frame",
-           "MATCH_STAGES", "OUTPUT_STAGES", "INPUT_STAGES", "CAMERA_FLAGS", "FRAME_BITS"]
+           "MATCH_STAGES", "OUTPUT_STAGES", "INPUT_STAGES", "CAMERA_FLAGS", "FRAME_BITS",
+           "matcher_members"]
 
 # The matcher's memories never read a word in the cycle it is written (a group is read only
 # once all its writes are in, a bank only once full, and written only once read out): no
@@ -60,6 +61,30 @@ def _first_hit(hits, disparities):
     any_a, two_a, first_a = _first_hit(hits[:half], disparities[:half])
     any_b, two_b, first_b = _first_hit(hits[half:], disparities[half:])
     return any_a | any_b, two_a | two_b | (any_a & any_b), Mux(any_a, first_a, first_b)
+
+
+def matcher_members(config):
+    """The ports every matcher of the core has (:class:`Matcher`, and
+    :class:`~trinocular.hdl.streaming_matcher.StreamingMatcher` with ``overflow`` beside them):
+    the three segment streams in, the D / V / M stream out, and the frame and fault signals
+    (their meanings in :class:`Matcher`)."""
+    segments = In(raster_signature(input_layout(EDGE_LAYOUT)))
+    return {
+        "left": segments,
+        "center": segments,
+        "right": segments,
+        "o": Out(stream.Signature(match_layout(config))),
+        "ready": Out(1),
+        "frame": Out(FRAME_BITS),
+        "busy": Out(1),
+        "hold": In(1),
+        "idle": Out(1),
+        "stray": In(CAMERA_FLAGS),
+        "fault": Out(1),
+        "skew": Out(1),
+        "new_frame": Out(1),
+        "started": Out(FRAME_BITS),
+    }
 
 
 class Matcher(wiring.Component):
@@ -175,23 +200,7 @@ class Matcher(wiring.Component):
 
     def __init__(self, config):
         self._config = require_config(config)
-        segments = In(raster_signature(input_layout(EDGE_LAYOUT)))
-        super().__init__({
-            "left": segments,
-            "center": segments,
-            "right": segments,
-            "o": Out(stream.Signature(match_layout(config))),
-            "ready": Out(1),
-            "frame": Out(FRAME_BITS),
-            "busy": Out(1),
-            "hold": In(1),
-            "idle": Out(1),
-            "stray": In(CAMERA_FLAGS),
-            "fault": Out(1),
-            "skew": Out(1),
-            "new_frame": Out(1),
-            "started": Out(FRAME_BITS),
-        })
+        super().__init__(matcher_members(config))
 
     @property
     def config(self):

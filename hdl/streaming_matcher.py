@@ -9,13 +9,12 @@ and ``M`` come out of a pipelined tree over the hit vector. The rule is the mode
 """
 
 from amaranth.hdl import Cat, Const, Module, Mux, Signal, Value
-from amaranth.lib import data, fifo, stream, wiring
-from amaranth.lib.wiring import In, Out
+from amaranth.lib import data, fifo, wiring
+from amaranth.lib.wiring import Out
 
 from .config import require_config
-from .matcher import CAMERA_FLAGS, FRAME_BITS, match_layout
+from .matcher import FRAME_BITS, matcher_members
 from .post_filter import max_cycles_to_done, readout_cycles
-from .raster import EDGE_LAYOUT, input_layout, raster_signature
 
 __all__ = ["StreamingMatcher", "step_offsets", "alignment_depth", "tree_stages", "map_cycles",
            "window_delay", "pipeline_latency"]
@@ -170,24 +169,7 @@ class StreamingMatcher(wiring.Component):
 
     def __init__(self, config):
         self._config = require_config(config)
-        segments = In(raster_signature(input_layout(EDGE_LAYOUT)))
-        super().__init__({
-            "left": segments,
-            "center": segments,
-            "right": segments,
-            "o": Out(stream.Signature(match_layout(config))),
-            "ready": Out(1),
-            "frame": Out(FRAME_BITS),
-            "busy": Out(1),
-            "hold": In(1),
-            "idle": Out(1),
-            "stray": In(CAMERA_FLAGS),
-            "fault": Out(1),
-            "skew": Out(1),
-            "overflow": Out(1),
-            "new_frame": Out(1),
-            "started": Out(FRAME_BITS),
-        })
+        super().__init__({**matcher_members(config), "overflow": Out(1)})
 
     @property
     def config(self):

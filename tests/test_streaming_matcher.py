@@ -14,11 +14,12 @@ from trinocular.hdl.streaming_matcher import (
     tree_stages,
 )
 from trinocular.sim import model
+from trinocular.sim.flows.synth import frame_period_cycles
 from trinocular.sim.gateware.core_runner import run_core
 from trinocular.sim.gateware.units import run_streaming_matcher
 
 from conftest import SMALL, SMALL_PAPER
-from helpers import CAMERAS, assert_frame_equals_model, call, random_triplets
+from helpers import CAMERAS, assert_frame_equals_model, call, camera_streams, random_triplets
 
 WIDE = StereoConfig.preset("paper", width=64, height=32, max_disparity=12)
 
@@ -174,7 +175,8 @@ def test_the_core_with_it_equals_the_model(small_images):
 def test_every_frame_of_free_running_cameras_is_reported(config):
     # The cameras send frames back to back, one pixel a clock, without waiting for `ready`:
     # the paper's matcher drops most of them; this one reports every frame, each exact, while
-    # the post filter's read-out holds the next frame's map (the FIFOs take it).
+    # the post filter's read-out holds the next frame's map (the FIFOs take it: a frame's
+    # busy cycles each, four frames within their depth).
     triplets = random_triplets(config, 4, seed=config.width)
     frames = run_core(config, triplets, wait_ready=False, max_cycles=100_000)
     assert [f["frame"] for f in frames] == [1, 2, 3, 4]
@@ -194,3 +196,20 @@ def test_gaps_skew_and_back_pressure_in_the_core(small_images):
 def test_the_config_field_is_checked():
     with pytest.raises(ValueError, match="matcher must be one of paper, streaming"):
         SMALL.replace(matcher="fast")
+
+
+def test_the_frame_period_is_what_sustains_back_to_back_frames():
+    # Frames every frame_period_cycles (W · H and the post filter's busy cycles), no camera
+    # skew allowed, so that the FIFOs hold only the busy cycles and a row: all ten taken and
+    # exact. (Every W · H cycles, with no blanking at all, they fill by the busy cycles a
+    # frame and overflow within ten frames, a fault this matcher does not yet recover from.)
+    config = STREAMING.replace(max_camera_skew=0)
+    triplets = random_triplets(config, 10, seed=11)
+    period = frame_period_cycles(config)
+    assert period > config.width * config.height
+    frames = run_core(config, [], streams=camera_streams(triplets), slot_cycles=period,
+                      max_cycles=200_000)
+    assert [f["frame"] for f in frames] == list(range(1, 11))
+    for frame, triplet in zip(frames, triplets):
+        assert not frame["fault"]
+        assert_frame_equals_model(config, frame, triplet)

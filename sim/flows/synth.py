@@ -63,12 +63,17 @@ def frame_period_cycles(config):
     :func:`cycles_per_frame`. With it, the next frame is taken while the last is matched, and
     the period is the slower of the matcher's pace, ``(H / lanes) · max(S, R)``, and the map's
     output, ``H · W`` pixels at one a cycle plus the post filter's busy time, during which the
-    output waits: frames arriving faster are dropped whole (tests/test_core.py).
+    output waits: frames arriving faster are dropped whole (tests/test_core.py). The streaming
+    matcher takes every frame, one pixel a cycle, and its map waits the same way: ``H · W``
+    plus the post filter's busy time, which frames back to back must leave the FIFOs on
+    average (a few rows of camera blanking).
     """
-    if not config.overlap_frames:
+    streaming = config.matcher == "streaming"
+    if not config.overlap_frames and not streaming:
         return cycles_per_frame(config)
     groups = config.height // config.lanes
-    pace = groups * max(matching_cycles_per_group(config), config.lanes * config.width)
+    pace = (config.width * config.height if streaming else
+            groups * max(matching_cycles_per_group(config), config.lanes * config.width))
     busy = max_cycles_to_done(config) + readout_cycles(config)
     return max(pace, config.width * config.height + busy)
 
