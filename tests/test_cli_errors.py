@@ -77,6 +77,7 @@ def command(name, triplet, work, *extra):
     (["--roi", "0,0,9999,9999"], ["roi must satisfy 0 <= x0 < x1 <= width"]),
     (["--roi", "1,2,3"], ["argument --roi: expected X0,Y0,X1,Y1"]),
     (["--overlap-frames", "maybe"], ["argument --overlap-frames: not yes or no: 'maybe'"]),
+    (["--matcher", "fast"], ["argument --matcher: invalid choice: 'fast'"]),
     (["--half-disparities", "maybe"], ["argument --half-disparities: not yes or no: 'maybe'"]),
     (["--preset", "fast"], ["argument --preset: invalid choice: 'fast'"]),
     (["--min-object-height-m", "-0.5"], ["min_object_height_m must be a positive number"]),
