@@ -400,22 +400,25 @@ def _radiance(objects, origin, direction, best_t, best, sky_top_dy):
     dy = direction[1]
     sky = SKY_HORIZON + (SKY_TOP - SKY_HORIZON) * np.clip(dy / sky_top_dy, 0.0, 1.0)
     out = np.where(best < 0, sky, 0.0)
-    for k, obj in enumerate(objects):
-        m = best == k
-        if m.any():
-            sub = tuple(np.broadcast_to(d, m.shape)[m] for d in direction)
-            out[m] = obj.shade(*_hit_point(origin, sub, best_t[m]))
+    for obj, m, point in _nearest_hits(objects, origin, direction, best_t, best):
+        out[m] = obj.shade(*point)
     return out
 
 
 def _labels(objects, origin, direction, best_t, best):
     out = np.full(best.shape, LABELS["sky"], np.uint8)
+    for obj, m, point in _nearest_hits(objects, origin, direction, best_t, best):
+        out[m] = obj.labels(*point)
+    return out
+
+
+def _nearest_hits(objects, origin, direction, best_t, best):
+    """``(object, rays, hit points)`` of every object that is the nearest hit of some rays."""
     for k, obj in enumerate(objects):
         m = best == k
         if m.any():
             sub = tuple(np.broadcast_to(d, m.shape)[m] for d in direction)
-            out[m] = obj.labels(*_hit_point(origin, sub, best_t[m]))
-    return out
+            yield obj, m, _hit_point(origin, sub, best_t[m])
 
 
 def render_scene(config, spec=SceneSpec()):
