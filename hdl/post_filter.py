@@ -173,20 +173,24 @@ class PostFilter(wiring.Component):
         with m.If(bin_out):
             m.d.sync += [self.histogram.payload[name].eq(ports.scan_add.data[name])
                          for name in histogram_fields(c)]
+        # The bins' write port is stage (b) of the count in every state: a bin is cleared
+        # by loading (b) with it, so the port's address and enable come from registers only
+        # (the enable fans out to every LUT RAM of the bins: 193 with half disparities).
         write, dmax = ports.write, c.max_step
+        m.d.comb += [write.addr.eq(count.d), write.data.eq(Mux(count.clear, 0, count.next)),
+                     write.en.eq(count.counted | count.clear)]
+        clear = [count.d.eq(scan.readout), count.counted.eq(0), count.clear.eq(1)]
         with m.FSM():
             with m.State("CLEAR"):
                 # After a reset the bins may hold part of a frame (memories keep their
-                # contents): they are cleared first, one a cycle.
-                m.d.comb += [self.clearing.eq(1),
-                             write.addr.eq(scan.readout), write.data.eq(0), write.en.eq(1)]
-                m.d.sync += scan.readout.eq(scan.readout + 1)
+                # contents): they are cleared first, one a cycle (each written a cycle
+                # after its `readout`, the last in the first cycle of COUNT).
+                m.d.comb += self.clearing.eq(1)
+                m.d.sync += [scan.readout.eq(scan.readout + 1), *clear]
                 with m.If(scan.readout == dmax):
                     m.next = "COUNT"
 
             with m.State("COUNT"):
-                m.d.comb += [write.addr.eq(count.d), write.data.eq(count.next),
-                             write.en.eq(count.counted)]
                 with m.If(count.last):
                     self._start_scan(m, scan)
                     m.next = "SCAN"
@@ -214,11 +218,10 @@ class PostFilter(wiring.Component):
                 m.next = "READOUT"
 
             with m.State("READOUT"):
-                # Each bin is read (scan_add, synchronous) and cleared in the same cycle; its
+                # Each bin is read (scan_add, synchronous) and cleared in the next cycle; its
                 # count leaves on `histogram` two cycles later.
-                m.d.comb += [self.busy.eq(1),
-                             write.addr.eq(scan.readout), write.data.eq(0), write.en.eq(1)]
-                m.d.sync += [bin_out.eq(1), bin_out_first.eq(scan.readout == 0),
+                m.d.comb += self.busy.eq(1)
+                m.d.sync += [*clear, bin_out.eq(1), bin_out_first.eq(scan.readout == 0),
                              scan.readout.eq(scan.readout + 1), scan.j.eq(scan.j + 1),
                              scan.d0.eq(scan.d0 + 1)]
                 with m.If(scan.readout == dmax):
@@ -231,7 +234,10 @@ class PostFilter(wiring.Component):
         dmax = c.max_step
         word = bin_layout(c)
         ports = SimpleNamespace()
-        m.submodules.bins = bins = memory.Memory(shape=word, depth=dmax + 1, init=[])
+        # In LUT RAM (the block RAMs of the 25k are the frame stores'): the count's forwarding
+        # is the transparency Yosys would otherwise map to a block RAM.
+        m.submodules.bins = bins = memory.Memory(shape=word, depth=dmax + 1, init=[],
+                                                 attrs={"ram_style": "distributed"})
         ports.add = bins.read_port(domain="comb")   # counting
         ports.write = bins.write_port()
         m.submodules.limits = limits = memory.Memory(
@@ -259,7 +265,8 @@ class PostFilter(wiring.Component):
 
     def _count(self, m, ports):
         """The counting stages, while the map streams in: returns stage (b)'s ``d``,
-        ``counted``, ``last`` and ``next`` (its bin after the pixel), for the bins' write."""
+        ``counted``, ``last``, ``next`` (its bin after the pixel) and ``clear`` (it clears bin
+        ``d`` instead: loaded by the states that clear), for the bins' write."""
         c = self._config
         width, height = c.width, c.height
         x0, y0, x1, y1 = c.roi_box
@@ -298,11 +305,13 @@ class PostFilter(wiring.Component):
         a_last = Signal()
         a_y = Signal.like(y)
         b = SimpleNamespace(d=Signal.like(d_in, name="b_d"), counted=Signal(name="b_counted"),
-                            last=Signal(name="b_last"), next=Signal(word, name="b_next"))
+                            last=Signal(name="b_last"), next=Signal(word, name="b_next"),
+                            clear=Signal(name="b_clear"))
         b_bin = Signal(word)                     # the bin before (b)'s pixel
         m.d.sync += [a_d.eq(d_in), a_counted.eq(counted), a_last.eq(last), a_y.eq(py),
-                     b.d.eq(a_d), b.counted.eq(a_counted), b.last.eq(a_last),
-                     b_bin.eq(Mux(b.counted & (b.d == a_d), b.next, ports.add.data))]
+                     b.d.eq(a_d), b.counted.eq(a_counted), b.last.eq(a_last), b.clear.eq(0),
+                     b_bin.eq(Mux((b.counted | b.clear) & (b.d == a_d),
+                                  Mux(b.clear, 0, b.next), ports.add.data))]
         m.d.comb += [ports.add.addr.eq(a_d), self.busy.eq(a_last | b.last),
                      b.next.count.eq(b_bin.count + 1)]
         if c.geometry_check:
