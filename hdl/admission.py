@@ -1,12 +1,14 @@
 """Frame admission: which frame the three cameras' stores take, from their ``first`` pulses."""
 
+from types import SimpleNamespace
+
 from amaranth.hdl import Module, Mux, Signal
 from amaranth.lib import data, wiring
 from amaranth.lib.wiring import In, Out
 
 from .config import require_config
 
-__all__ = ["FrameAdmission", "CAMERA_FLAGS", "FRAME_BITS"]
+__all__ = ["FrameAdmission", "gather_starts", "CAMERA_FLAGS", "FRAME_BITS"]
 
 #: Frame numbers wrap at this many bits.
 FRAME_BITS = 8
@@ -124,37 +126,19 @@ class FrameAdmission(wiring.Component):
         max_skew = self._config.max_camera_skew
         firsts = self.first.as_value()
 
-        # --- frame starts, gathered over the three cameras --------------------------------
-        gathering = Signal()           # a frame has started on some cameras, not yet all
-        members = Signal(3)            # ... on these
-        window = Signal(range(max_skew + 1))   # cycles left for the others to start in
-        again = Signal()               # a camera starts again while gathering
-        opens = Signal()               # a new frame starts
-        joined = Signal(3)             # the cameras that have started it, with this cycle's
-        expired = Signal()             # the others did not start within the window
-        m.d.comb += [
-            again.eq(gathering & (firsts & members).any()),
-            opens.eq(firsts.any() & (~gathering | again)),
-            joined.eq(Mux(opens, firsts, members | firsts)),
-            expired.eq(gathering & ~opens & (window == 0)),
-            self.end.eq(Mux(expired, ~members, 0)),
-            self.skew.eq(again | expired),
-            self.new_frame.eq(opens),
-        ]
+        starts = gather_starts(m, firsts, max_skew, self.started)
+        gathering, members, opens = starts.gathering, starts.members, starts.opens
+        m.d.comb += [self.end.eq(starts.end), self.skew.eq(starts.skew),
+                     self.new_frame.eq(opens)]
         # --- the frame to take -------------------------------------------------------------
         armed = Signal()               # the next frame that starts is taken
         takes_next = Signal()          # ... armed or ready, and not admitting one now
         gathered_taken = Signal()      # the frame gathering is the one being taken
         captured = Signal(3)           # the stores that have begun the frame being taken
         with m.If(opens):
-            m.d.sync += [self.started.eq(self.started + 1), window.eq(max_skew),
-                         gathered_taken.eq(takes_next)]
+            m.d.sync += gathered_taken.eq(takes_next)
             with m.If(takes_next):
                 m.d.sync += self.number.eq(self.started + 1)
-        with m.Elif(window != 0):
-            m.d.sync += window.eq(window - 1)
-        m.d.sync += [gathering.eq((opens | gathering) & ~joined.all() & ~expired),
-                     members.eq(joined)]
 
         m.d.comb += self.admitted.eq(armed & captured.all())
         with m.If(self.ready & ~armed):
@@ -163,9 +147,16 @@ class FrameAdmission(wiring.Component):
         # another). A capture for a frame given up in the same cycle is aborted (below), so
         # that `give_up` is off the path to the stores' write enables.
         m.d.comb += takes_next.eq((armed | self.ready) & ~self.admitted)
-        belongs = Signal()             # a `first` in this cycle belongs to the frame taken
-        m.d.comb += [belongs.eq(Mux(opens, takes_next, gathering & gathered_taken)),
-                     self.capture.eq(Mux(belongs, firsts, 0))]
+        # A `first` in this cycle belongs to the frame taken: if it opens a frame, when that
+        # one is taken (`takes_next`), else when the frame gathering is. A `first` opens a
+        # frame unless one is gathering and no camera that has started it starts again, so
+        # the decision is one choice between two values known before the cycle's `first`s
+        # (the capture is a store's write enable; this keeps `first` a few levels from it).
+        continues = Signal()           # the frame gathering goes on, if `first`s come now
+        m.d.comb += [
+            continues.eq(gathering & ~(firsts & members).any()),
+            self.capture.eq(Mux(Mux(continues, gathered_taken, takes_next), firsts, 0)),
+        ]
         capture = self.capture.as_value()
         with m.If(capture.any()):
             m.d.sync += captured.eq(captured | capture)
@@ -193,3 +184,43 @@ class FrameAdmission(wiring.Component):
         with m.If(self.drop):
             m.d.sync += [armed.eq(0), gathered_taken.eq(0), captured.eq(0)]
         return m
+
+
+def gather_starts(m, firsts, max_skew, started):
+    """Frame starts gathered over the three cameras, into ``m``; ``started`` counts them.
+
+    A frame starts (``opens``) with the first camera's ``first`` (a bit of the 3-bit
+    ``firsts``), or with a camera starting again while the frame before is gathering (it is
+    then abandoned: ``again``); the others join it within ``max_skew`` cycles. If one does
+    not, the window ``expired`` and ``end`` has a bit for each that missed it. Returns a
+    namespace of ``gathering`` and ``members`` (registers: a frame has started on these
+    cameras, not yet all), ``opens``, ``again``, ``expired``, ``joined`` (the cameras that
+    have started the frame of this cycle's ``first``s, with them), ``end`` and ``skew``
+    (``again | expired``: the cameras are out of step).
+    """
+    s = SimpleNamespace(
+        gathering=Signal(name="gathering"),    # a frame has started on some cameras, not all
+        members=Signal(3, name="members"),     # ... on these
+        again=Signal(name="again"),            # a camera starts again while gathering
+        opens=Signal(name="opens"),            # a new frame starts
+        joined=Signal(3, name="joined"),       # the cameras that have started it, with these
+        expired=Signal(name="expired"),        # the others did not start within the window
+        end=Signal(3, name="end"),
+        skew=Signal(name="skew"),
+    )
+    window = Signal(range(max_skew + 1))     # cycles left for the others to start in
+    m.d.comb += [
+        s.again.eq(s.gathering & (firsts & s.members).any()),
+        s.opens.eq(firsts.any() & (~s.gathering | s.again)),
+        s.joined.eq(Mux(s.opens, firsts, s.members | firsts)),
+        s.expired.eq(s.gathering & ~s.opens & (window == 0)),
+        s.end.eq(Mux(s.expired, ~s.members, 0)),
+        s.skew.eq(s.again | s.expired),
+    ]
+    with m.If(s.opens):
+        m.d.sync += [started.eq(started + 1), window.eq(max_skew)]
+    with m.Elif(window != 0):
+        m.d.sync += window.eq(window - 1)
+    m.d.sync += [s.gathering.eq((s.opens | s.gathering) & ~s.joined.all() & ~s.expired),
+                 s.members.eq(s.joined)]
+    return s
