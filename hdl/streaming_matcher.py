@@ -8,22 +8,39 @@ and ``M`` come out of a pipelined tree over the hit vector. The rule is the mode
 (:func:`trinocular.sim.model.match`); only the schedule differs.
 """
 
-from amaranth.hdl import Cat, Const, Module, Mux, Signal, Value
+from types import SimpleNamespace
+
+from amaranth.hdl import Cat, Const, Module, Mux, Signal
 from amaranth.lib import data, fifo, wiring
 from amaranth.lib.wiring import Out
 
+from .admission import gather_starts
 from .config import require_config
 from .matcher import FRAME_BITS, matcher_members
 from .post_filter import max_cycles_to_done, readout_cycles
+from .raster import EDGE_LAYOUT
 
-__all__ = ["StreamingMatcher", "step_offsets", "alignment_depth", "tree_stages", "map_cycles",
-           "window_delay", "pipeline_latency"]
+__all__ = ["StreamingMatcher", "ENTRY_LAYOUT", "TAKE_CYCLES", "step_offsets", "alignment_depth",
+           "tree_stages", "map_cycles", "window_delay", "pipeline_latency"]
 
 #: The cameras, in the order of their ports.
 CAMERAS = ("left", "center", "right")
 
 #: Levels of the first-hit / multi tree between two of its registers.
 LEVELS_PER_STAGE = 2
+
+#: One entry of a camera's alignment FIFO: a pixel (``first`` on its frame's first) or an
+#: ``end`` marker (the rest of that camera's frame will not come), the number of its frame
+#: (``tag``) and ``spoilt`` (stray pixels came within the frame before this entry).
+ENTRY_LAYOUT = data.StructLayout({"data": EDGE_LAYOUT, "first": 1, "end": 1, "spoilt": 1,
+                                  "tag": FRAME_BITS})
+
+#: Low bits of a frame's number by which the join looks up whether the frame is complete.
+COMPLETE_BITS = 3
+
+#: Cycles from the last of the three cameras sending a pixel to the join taking it: the
+#: FIFO's two and its head buffer's one.
+TAKE_CYCLES = 3
 
 
 def step_offsets(config, step):
@@ -40,12 +57,14 @@ def alignment_depth(config):
     """Entries of each camera's alignment FIFO: ``max_camera_skew + W + busy + 2``, ``busy``
     the post filter's cycles after a frame (``max_cycles_to_done + readout_cycles``).
 
-    With ``o`` always ready a camera may start up to ``depth − 3`` cycles after the earliest:
-    the pixels the others send meanwhile, and in the three cycles a pixel takes from a camera
-    to the join, fit. The rest is the budget of back-pressure on ``o``: in the core, the post
-    filter holds the next frame's map for ``busy`` cycles after a frame (frames back to back
-    pass whole), and ``o`` may be held off ``W`` cycles more beyond what the cameras' own gaps
-    give back, less any skew beyond ``max_camera_skew``."""
+    A camera may start up to ``max_camera_skew`` cycles after the earliest (a frame that one
+    starts later is abandoned): the pixels the others send meanwhile, and in the
+    :data:`TAKE_CYCLES` a pixel takes from a camera to the join, fit (the head buffer after
+    the FIFO holds two more). The rest is the budget of back-pressure on
+    ``o``: in the core, the post filter holds the next frame's map for ``busy`` cycles after a
+    frame (frames back to back pass whole), and ``o`` may be held off ``W`` cycles more
+    beyond what the cameras' own gaps give back. A camera with nothing while another's FIFO
+    holds ``depth − 2`` entries is a FIFO behind: its frame is over (spoilt)."""
     busy = max_cycles_to_done(config) + readout_cycles(config)
     return config.max_camera_skew + config.width + busy + 2
 
@@ -53,12 +72,12 @@ def alignment_depth(config):
 def map_cycles(config, extractor_cycles):
     """Cycles from a frame's first camera pixel to its last result on ``o`` (both counted),
     for cameras in step without gaps and ``o`` always ready: the frame's ``W · H`` pixels, the
-    feature extractor's ``extractor_cycles`` (its latency and pipeline), and ``2 + delay +
-    latency`` through this unit."""
-    # The last camera pixel in cycle W·H − 1, its segment E cycles later, its result 2 + delay
-    # + latency after that; both ends counted.
-    return (config.width * config.height + extractor_cycles + 2 + window_delay(config) +
-            pipeline_latency(config))
+    feature extractor's ``extractor_cycles`` (its latency and pipeline), and
+    ``TAKE_CYCLES + delay + latency`` through this unit."""
+    # The last camera pixel in cycle W·H − 1, its segment E cycles later, its result
+    # TAKE_CYCLES + delay + latency after that; both ends counted.
+    return (config.width * config.height + extractor_cycles + TAKE_CYCLES +
+            window_delay(config) + pipeline_latency(config))
 
 
 def window_delay(config):
@@ -92,8 +111,9 @@ class StreamingMatcher(wiring.Component):
     :func:`~trinocular.sim.model.match` bit for bit.
 
     **Datapath.** Each camera's stream enters an alignment FIFO (:func:`alignment_depth`
-    entries of 3 bits); a pixel position is taken from all three FIFOs together once each holds
-    it. The taken pixels shift through one register chain per camera; the centre pixel being
+    entries of :data:`ENTRY_LAYOUT`, every pixel tagged with its frame's number); the join
+    takes a position from the three FIFOs together once each holds it. The taken pixels shift
+    through one register chain per camera; the centre pixel being
     matched is ``delay = max(b_max, 1)`` positions behind the newest, so the chain holds its
     left-camera future ``L(x … x + b_max)``, its right-camera past ``R(x − a_max … x)`` and its
     centre neighbours. The ``disparities`` AND3 gates per polarity read fixed taps of the
@@ -102,27 +122,41 @@ class StreamingMatcher(wiring.Component):
     registered, then reduced by a tree of :func:`tree_stages` registered stages to
     ``(D, V, M)``, then registered on ``o``.
 
-    **Frames.** Pixels are counted in the taken (centre) stream from ``first``; after a
-    frame's last pixel the unit shifts empty positions in by itself while no camera has its
-    next pixel, so the last ``delay`` pixels' results leave without waiting for another
-    frame. No frame is dropped at any camera pace up to one pixel per clock; there is no
-    frame store and nothing to overlap.
+    **Frames.** Frame starts are gathered over the cameras as the paper matcher's
+    :class:`~trinocular.hdl.admission.FrameAdmission` does (a frame starts with the first
+    camera's ``first``; the others join it within ``max_camera_skew`` cycles; frames are
+    numbered by these starts, ``started``), and each camera's pixels go into its FIFO tagged
+    with the number of the frame they belong to. The join begins a frame when the three FIFOs'
+    heads are its ``first`` pixels, and then takes exactly ``W · H`` positions: every frame
+    leaves ``o`` whole. After a frame's last position the unit shifts empty positions in by
+    itself while no camera has its next pixel, so the last ``delay`` pixels' results leave
+    without waiting for another frame. No frame is dropped at any camera pace up to one pixel
+    per clock; there is no frame store and nothing to overlap.
+
+    **Faults** (the paper matcher's, ``docs/gateware.md``): a camera's frame that ends early
+    — cut short (its next ``first`` comes first), over (the others have begun the next frame
+    and it has not within ``max_camera_skew``: an end marker in its FIFO), or a FIFO behind
+    the others (it has nothing while another FIFO is nearly full) — gives empty pixels for the
+    rest of the frame, which is spoilt. Stray pixels while a camera's frame is under way (a
+    frame too long) spoil it; later ones are ignored. A frame the cameras do not all begin in
+    time is abandoned: ``skew`` pulses, what its FIFOs hold of it is dropped, nothing of it
+    reaches ``o``, and the frames after it keep their numbers. Entries of a frame are only
+    ever matched with entries of the same frame.
 
     **Latency and throughput.** One pixel per clock. A pixel's result is on ``o``
     :attr:`latency` cycles after the pixel ``delay`` positions after it (or the empty position
-    that stands for it) was taken, with ``o`` ready; a pixel is taken two cycles after the
-    last of the three cameras sent it (the FIFO's latency). With the cameras in step and no
-    gaps, a pixel's result is on ``o`` ``2 + delay + latency`` cycles after it was sent.
+    that stands for it) was taken, with ``o`` ready; a pixel is taken :data:`TAKE_CYCLES` (3)
+    cycles after the last of the three cameras sent it (the FIFO and its head buffer). With
+    the cameras in step and no gaps, a pixel's result is on ``o`` ``3 + delay + latency``
+    cycles after it was sent.
 
     **Back-pressure.** ``o`` may be held off: the whole pipeline waits, and the cameras' pixels
     wait in the FIFOs. A camera pixel that finds its FIFO full is lost and ``overflow`` pulses;
-    the maps from then on are wrong until the cameras are idle long enough for the FIFOs to
-    drain and a frame starts. Within :func:`alignment_depth`, ``o`` may be held off for a row's
-    worth of cycles beyond the cameras' gaps.
-
-    **Camera skew.** The FIFOs absorb up to ``max_camera_skew`` cycles between the cameras'
-    starts. Pixels taken together whose ``first`` flags differ pulse ``skew`` (the cameras are
-    out of step; those pixels are matched as they are).
+    no camera writes the rest of that frame (end markers follow when there is room), which
+    leaves ``o`` whole and spoilt, nor any of the next frame that starts, which is not taken
+    (the FIFOs drain meanwhile); the frames after it are exact. Within
+    :func:`alignment_depth`, ``o`` may be held off for a row's worth of cycles beyond the
+    cameras' gaps and skew.
 
     Parameters
     ----------
@@ -145,15 +179,15 @@ class StreamingMatcher(wiring.Component):
     hold : In(1)
         Ignored (the paper matcher's; here back-pressure on ``o`` holds the pipeline).
     idle : Out(1)
-        Nothing in flight: the FIFOs and the pipeline are empty, every result is out.
+        Nothing in flight: the FIFOs and the pipeline are empty, no frame is being taken,
+        every result is out.
     stray : In(:data:`~trinocular.hdl.matcher.CAMERA_FLAGS`)
-        A camera sent pixels outside any frame: the frame being taken is spoilt.
+        A camera sent pixels outside any frame: the frame it is sending, if any, is spoilt.
     fault : Out(1)
-        The frame whose pixels are on ``o`` is spoilt (a pixel lost to ``overflow``, ``skew``
-        or ``stray`` while it was taken, or between it and the frame before); final by its
-        last pixel.
+        The frame whose pixels are on ``o`` is spoilt (a camera's frame ended early, lost a
+        pixel to ``overflow`` or had stray pixels within it); final by its last pixel.
     skew : Out(1)
-        Pixels taken together disagree on ``first`` (one cycle, registered).
+        The cameras are out of step (one cycle): a frame is abandoned.
     overflow : Out(1)
         A camera's pixel was lost: its FIFO was full (one cycle, the cycle after).
     new_frame : Out(1)
@@ -205,33 +239,21 @@ class StreamingMatcher(wiring.Component):
         en = Signal()
         m.d.comb += en.eq(~out_valid | self.o.ready)
 
-        # --- alignment: one FIFO per camera; a position is taken from all three at once ---
-        heads, lost = {}, []
-        for camera in CAMERAS:
-            port = getattr(self, camera)
-            queue = fifo.SyncFIFOBuffered(width=3, depth=alignment_depth(config))
-            m.submodules[f"{camera}_fifo"] = queue
-            m.d.comb += [queue.w_data.eq(Cat(Value.cast(port.payload.data), port.payload.first)),
-                         queue.w_en.eq(port.valid)]
-            lost.append(port.valid & ~queue.w_rdy)
-            heads[camera] = queue
-        m.d.sync += self.overflow.eq(Cat(*lost).any())
+        queues, abandoned = self._framers(m)
+        join = self._join(m, queues, abandoned, en)
 
-        # The taken position waits in a register (the FIFOs' block RAM outputs are slow).
-        available = Cat(*(q.r_rdy for q in heads.values())).all()
-        for queue in heads.values():
-            m.d.comb += queue.r_en.eq(en & available)
+        # The position the join takes waits in a register (the FIFOs' block RAM outputs are
+        # slow), with its frame's first and last flags.
         held = Signal()                       # the register holds a taken position
         edges = {camera: Signal(2, name=f"{camera}_taken") for camera in CAMERAS}
-        firsts = {camera: Signal(name=f"{camera}_first_taken") for camera in CAMERAS}
+        held_first = Signal()
+        held_last = Signal()
         with m.If(en):
-            m.d.sync += held.eq(available)
-            for camera, queue in heads.items():
-                m.d.sync += [edges[camera].eq(Mux(available, queue.r_data[:2], 0)),
-                             firsts[camera].eq(available & queue.r_data[2])]
+            m.d.sync += [held.eq(join.go), held_first.eq(join.go & join.starts),
+                         held_last.eq(join.go & join.last)]
+            m.d.sync += [edges[camera].eq(Mux(join.go, join.edges[camera], 0))
+                         for camera in CAMERAS]
 
-        pixels = config.width * config.height
-        position = Signal(range(pixels))      # index in its frame of the next pixel taken
         between = Signal(init=1)              # a frame's last pixel is taken, the next not yet
         to_flush = Signal(range(delay + 1))   # positions still to shift for that last pixel
         take = Signal()
@@ -239,17 +261,11 @@ class StreamingMatcher(wiring.Component):
         m.d.comb += [take.eq(en & held),
                      empty.eq(en & ~held & between & (to_flush != 0))]
         advance = take | empty
-        m.d.sync += self.skew.eq(take & ((firsts["left"] != firsts["center"]) |
-                                         (firsts["right"] != firsts["center"])))
-
-        index = Mux(firsts["center"], 0, position)
-        with m.If(take):
-            m.d.sync += position.eq(Mux(index == pixels - 1, 0, index + 1))
-            with m.If(index == pixels - 1):
-                m.d.sync += [between.eq(1), to_flush.eq(delay)]
-            with m.Elif(firsts["center"]):
-                m.d.sync += between.eq(0)
-        with m.If(advance & (to_flush != 0) & ~(take & (index == pixels - 1))):
+        with m.If(take & held_last):
+            m.d.sync += [between.eq(1), to_flush.eq(delay)]
+        with m.Elif(take & held_first):
+            m.d.sync += between.eq(0)
+        with m.If(advance & (to_flush != 0) & ~(take & held_last)):
             m.d.sync += to_flush.eq(to_flush - 1)
 
         # --- the register chains: age k holds the position taken k advances ago ---
@@ -264,7 +280,7 @@ class StreamingMatcher(wiring.Component):
         right = chain("right", edges["right"], delay + a_max + 1)
         center = chain("center", edges["center"], delay + 2)
         real = chain("real", take, delay + 1)               # a pixel, not an empty position
-        first = chain("first", firsts["center"], delay + 1)
+        first = chain("first", held_first, delay + 1)
 
         # The matched pixel is at age `delay`. Its column, and thermometer masks of the
         # offsets that stay in its row, follow it: on an advance the pixel at age delay − 1
@@ -341,44 +357,219 @@ class StreamingMatcher(wiring.Component):
                          self.o.payload.first.eq(stage_first)]
         m.d.comb += self.o.valid.eq(out_valid)
 
-        # --- frame numbers: a frame starts with the first camera to send its `first` ---
+        # --- frame numbers and faults, carried from the join to `o` ---
+        # A frame's first result reaches `o` long before the join starts the next frame (a
+        # frame is longer than the pipeline), so one register carries each down.
         m.d.comb += [self.ready.eq(1), self.busy.eq(advance)]
-        counts = {camera: Signal(FRAME_BITS, name=f"{camera}_starts") for camera in CAMERAS}
-        starting = [getattr(self, camera).valid & getattr(self, camera).payload.first
-                    for camera in CAMERAS]
-        leads = Cat(*(start & (counts[camera] == self.started)
-                      for camera, start in zip(CAMERAS, starting))).any()
-        m.d.comb += self.new_frame.eq(leads)
-        with m.If(leads):
-            m.d.sync += self.started.eq(self.started + 1)
-        for camera, start in zip(CAMERAS, starting):
-            with m.If(start):
-                m.d.sync += counts[camera].eq(counts[camera] + 1)
-        # The centre's count at the join numbers the frame taken; a frame's first result
-        # reaches `o` long before the next frame's first pixel is taken (a frame is longer
-        # than the pipeline), so one register carries the number down.
-        joined = Signal(FRAME_BITS)
-        with m.If(take & firsts["center"]):
-            m.d.sync += joined.eq(joined + 1)
         with m.If(en & stage_valid & stage_first):      # with the first result on `o`
-            m.d.sync += self.frame.eq(joined)
-
-        # --- faults: what spoils the frame being taken, final once its last pixel is taken ---
-        spoiling = self.overflow | self.skew | (Value.cast(self.stray) != 0)
-        spoilt = Signal()            # the frame being taken (or the next, between frames)
-        spoilt_last = Signal()       # the frame whose last pixel was taken last
-        done_taking = Signal()       # the frame on `o` has all its pixels taken
-        with m.If(take & (index == pixels - 1)):
-            m.d.sync += [spoilt_last.eq(spoilt | spoiling), spoilt.eq(spoiling),
-                         done_taking.eq(1)]
-        with m.Else():
-            with m.If(spoiling):
-                m.d.sync += spoilt.eq(1)
-            with m.If(self.o.valid & self.o.ready & self.o.payload.first):
-                m.d.sync += done_taking.eq(0)
-        m.d.comb += self.fault.eq(Mux(done_taking, spoilt_last, spoilt))
+            m.d.sync += self.frame.eq(join.number)
+        spoilt_last = Signal()       # the frame whose last position the join took last
+        done_taking = Signal()       # the frame on `o` has all its positions taken
+        with m.If(join.go & join.last):
+            m.d.sync += [spoilt_last.eq(join.spoilt), done_taking.eq(1)]
+        with m.Elif(self.o.valid & self.o.ready & self.o.payload.first):
+            m.d.sync += done_taking.eq(0)
+        m.d.comb += self.fault.eq(Mux(done_taking, spoilt_last, join.spoilt))
 
         stages_empty = ~Cat(held, fresh, *pipeline_valid, out_valid).any()
-        fifos_empty = Cat(*(q.level == 0 for q in heads.values())).all()
-        m.d.comb += self.idle.eq(fifos_empty & stages_empty & between & (to_flush == 0))
+        fifos_empty = Cat(*(q.level == 0 for q in queues.values())).all()
+        m.d.comb += self.idle.eq(fifos_empty & join.empty & stages_empty & ~join.in_frame &
+                                 between & (to_flush == 0))
         return m
+
+    def _framers(self, m):
+        """Each camera's stream into its alignment FIFO, every entry tagged with its frame's
+        number; frame starts gathered (:func:`~trinocular.hdl.admission.gather_starts`).
+        Returns the FIFOs and a function of a tag: that frame is abandoned."""
+        config = self._config
+        pixels = config.width * config.height
+        ports = [getattr(self, camera) for camera in CAMERAS]
+        firsts = Cat(*(port.valid & port.payload.first for port in ports))
+        starts = gather_starts(m, firsts, config.max_camera_skew, self.started)
+        m.d.comb += [self.new_frame.eq(starts.opens), self.skew.eq(starts.skew)]
+        tag = Signal(FRAME_BITS)              # the frame of this cycle's `first`s
+        m.d.comb += tag.eq(Mux(starts.opens, self.started + 1, self.started))
+        # By the low bits of a tag: all three cameras have begun that frame. A frame the
+        # cameras have not all begun, and no longer can, is abandoned.
+        complete = Signal(1 << COMPLETE_BITS)
+        for k in range(len(complete)):
+            with m.If(tag[:COMPLETE_BITS] == k):
+                with m.If(starts.opens):
+                    m.d.sync += complete[k].eq(0)
+                with m.If(firsts.any() & starts.joined.all() & ~starts.expired):
+                    m.d.sync += complete[k].eq(1)
+
+        def abandoned(t):
+            undecided = starts.gathering & (t == self.started)
+            return ~complete.bit_select(t[:COMPLETE_BITS], 1) & ~undecided
+
+        # A pixel lost (its FIFO full): no camera writes the rest of its frame, nor any of the
+        # next frame that starts (`skip`), so that the FIFOs drain while the join pads the
+        # one and waits for the other: the cameras are faster than the core.
+        lose = Signal()
+        skip_next = Signal()               # the next frame that starts is skipped
+        skipping = Signal()                # the frame that started last is skipped
+        with m.If(starts.opens):
+            m.d.sync += [skipping.eq(skip_next), skip_next.eq(0)]
+        with m.If(lose):
+            m.d.sync += skip_next.eq(1)
+        skip = Mux(starts.opens, skip_next, skipping)    # this cycle's `first`s are skipped
+        queues, lost = {}, []
+        for k, (camera, port) in enumerate(zip(CAMERAS, ports)):
+            queue = fifo.SyncFIFOBuffered(width=ENTRY_LAYOUT.size, depth=alignment_depth(config))
+            m.submodules[f"{camera}_fifo"] = queue
+            queues[camera] = queue
+            count = Signal(range(pixels + 1), init=pixels, name=f"{camera}_count")
+            mine = Signal(FRAME_BITS, name=f"{camera}_tag")   # its frame's number
+            keep = Signal(name=f"{camera}_keep")              # its frame goes into the FIFO
+            spoilt = Signal(name=f"{camera}_spoilt")          # stray pixels came within it
+            end_due = Signal(name=f"{camera}_end_due")        # an end marker is to be written
+            receiving = Signal(name=f"{camera}_receiving")    # its frame is under way
+            pixel = Signal(ENTRY_LAYOUT, name=f"{camera}_pixel")
+            marker = Signal(ENTRY_LAYOUT, name=f"{camera}_marker")
+            first = port.valid & port.payload.first
+            write_pixel = Signal(name=f"{camera}_write")
+            m.d.comb += [
+                receiving.eq(count != pixels),
+                pixel.data.eq(port.payload.data), pixel.first.eq(port.payload.first),
+                pixel.spoilt.eq(spoilt & ~port.payload.first),
+                pixel.tag.eq(Mux(port.payload.first, tag, mine)),
+                marker.end.eq(1), marker.spoilt.eq(1), marker.tag.eq(mine),
+                write_pixel.eq(port.valid & Mux(port.payload.first, ~skip, receiving & keep)),
+                queue.w_en.eq(write_pixel | end_due),
+                queue.w_data.eq(Mux(write_pixel, pixel, marker)),
+            ]
+            lost.append(write_pixel & ~queue.w_rdy)
+            with m.If(end_due & ~write_pixel & queue.w_rdy):
+                m.d.sync += end_due.eq(0)
+            with m.If(port.valid & receiving):
+                m.d.sync += count.eq(count + 1)
+            with m.If(self.stray[camera] & receiving):
+                m.d.sync += spoilt.eq(1)
+            # Its frame abandoned (the others did not all begin it in time, or one began
+            # another): the rest is not written.
+            with m.If((starts.again & starts.members[k]) | (starts.expired & starts.joined[k])):
+                m.d.sync += keep.eq(0)
+            # Over before its end (the others have begun the next frame and it has not), or
+            # a pixel lost: the rest is not written, and an end marker tells the join.
+            with m.If((starts.end[k] | lose) & receiving):
+                m.d.sync += [keep.eq(0), end_due.eq(1)]
+            with m.If(starts.end[k]):
+                m.d.sync += count.eq(pixels)
+            with m.If(first):
+                # (A `first` as the window expires joins the frame abandoned.)
+                m.d.sync += [count.eq(1), mine.eq(tag), keep.eq(~lose & ~starts.expired & ~skip),
+                             spoilt.eq(0), end_due.eq(0)]
+        m.d.comb += lose.eq(Cat(*lost).any())
+        m.d.sync += self.overflow.eq(lose)
+        return queues, abandoned
+
+    def _join(self, m, queues, abandoned, en):
+        """Positions of whole frames from the three FIFOs: a frame starts when all three
+        heads are its ``first``; a camera whose frame ends early (an end marker, a later
+        frame's entry, or nothing while another FIFO is nearly full) gives empty pixels for
+        the rest of it, and the frame is spoilt; entries of earlier or abandoned frames are
+        dropped. Returns a namespace: ``go`` (a position is taken, with ``en``), ``starts``
+        and ``last`` (it is a frame's first / last), ``edges`` (each camera's pixel),
+        ``number`` (the frame's), ``spoilt`` (so far, with this position's), ``in_frame``."""
+        config = self._config
+        pixels = config.width * config.height
+        depth = alignment_depth(config)
+        buffers = {c: _head_buffer(m, q, c) for c, q in queues.items()}
+        heads = {c: buffer.head for c, buffer in buffers.items()}
+        rdy = {c: buffer.valid for c, buffer in buffers.items()}
+
+        def older(a, b):                  # frame a began before frame b (numbers wrap)
+            return (a - b)[FRAME_BITS - 1]
+
+        in_frame = Signal()
+        number = Signal(FRAME_BITS)       # of the frame being taken
+        position = Signal(range(pixels))  # of the next position, in frame
+        spoilt = Signal()
+        pad = {c: Signal(name=f"{c}_pad") for c in CAMERAS}   # gives empty pixels
+        go = Signal()
+
+        # Between frames: a frame starts when the three heads are its `first`s. A head that
+        # is not a `first`, or the `first` of an abandoned frame or of one older than another
+        # head's, is dropped.
+        h = [heads[c] for c in CAMERAS]
+        start = Signal()
+        m.d.comb += start.eq(Cat(*rdy.values()).all() &
+                             Cat(*(x.first & ~x.end for x in h)).all() &
+                             (h[0].tag == h[1].tag) & (h[1].tag == h[2].tag) &
+                             ~abandoned(h[1].tag))
+        stale = {}
+        for c in CAMERAS:
+            behind = Cat(*(rdy[o] & older(heads[c].tag, heads[o].tag)
+                           for o in CAMERAS if o != c)).any()
+            stale[c] = rdy[c] & (~heads[c].first | heads[c].end | abandoned(heads[c].tag) |
+                                 behind)
+
+        # In a frame: each camera gives its pixel, or an empty one once its frame is over.
+        # (A camera's frame numbers only grow, and each head was the frame's `first` when it
+        # began, so every head now is of this frame or a later one: equality tells.)
+        nearly_full = {c: Signal(name=f"{c}_nearly_full") for c in CAMERAS}
+        drained = {c: Signal(name=f"{c}_drained") for c in CAMERAS}
+        for c, q in queues.items():
+            m.d.sync += [nearly_full[c].eq(q.level >= depth - 3), drained[c].eq(q.level == 0)]
+        supply, edges, pops, ends = {}, {}, {}, []
+        for c in CAMERAS:
+            x = heads[c]
+            ours = x.tag == number
+            pixel = rdy[c] & ours & ~x.end & ~x.first
+            over = rdy[c] & ~(ours & ~x.end & ~x.first)
+            starved = (~rdy[c] & drained[c] &
+                       Cat(*(nearly_full[o] for o in CAMERAS if o != c)).any())
+            empty = Signal(name=f"{c}_empty")         # an empty pixel for this position
+            m.d.comb += empty.eq(pad[c] | over | starved)
+            ends.append(empty | (pixel & x.spoilt))
+            supply[c] = empty | pixel
+            edges[c] = Mux(in_frame & empty, 0, x.data)
+            # The rest of a camera's frame, once it gives empty pixels, is dropped.
+            drop = pad[c] & rdy[c] & ours
+            pops[c] = Mux(in_frame, (go & pixel & ~empty) | drop, stale[c] | go)
+            with m.If(in_frame & (over | starved)):
+                m.d.sync += pad[c].eq(1)
+        m.d.comb += go.eq(en & Mux(in_frame, Cat(*supply.values()).all(), start))
+        for c, buffer in buffers.items():
+            m.d.comb += buffer.pop.eq(pops[c])
+
+        last = in_frame & (position == pixels - 1)
+        spoils = in_frame & Cat(*ends).any()
+        with m.If(go):
+            with m.If(~in_frame):
+                m.d.sync += [in_frame.eq(1), number.eq(heads["center"].tag), position.eq(1),
+                             spoilt.eq(0)]
+                m.d.sync += [p.eq(0) for p in pad.values()]
+            with m.Else():
+                m.d.sync += [position.eq(position + 1), spoilt.eq(spoilt | spoils)]
+                with m.If(last):
+                    m.d.sync += in_frame.eq(0)
+        return SimpleNamespace(go=go, starts=~in_frame, last=last, edges=edges, number=number,
+                               spoilt=spoilt | spoils, in_frame=in_frame,
+                               empty=~Cat(*rdy.values()).any())
+
+
+def _head_buffer(m, queue, name):
+    """Two entries after a FIFO, so that the join reads registers (not the block RAM's slow
+    output, which goes into a register with nothing in between) and the FIFO's read enable
+    comes from a register. Returns a namespace: ``head`` and ``valid`` (the oldest entry),
+    ``pop`` (to drive: the join takes it)."""
+    count = Signal(range(3), name=f"{name}_buffered")
+    slots = [Signal(ENTRY_LAYOUT, name=f"{name}_slot_{k}") for k in range(2)]
+    written = Signal(name=f"{name}_written")     # the slot the next entry goes to
+    read = Signal(name=f"{name}_read")           # the slot of the head
+    pop = Signal(name=f"{name}_pop")
+    incoming = Signal(name=f"{name}_incoming")
+    m.d.comb += [queue.r_en.eq(count != 2), incoming.eq(queue.r_rdy & (count != 2))]
+    with m.If(incoming):
+        m.d.sync += written.eq(~written)
+        for k, slot in enumerate(slots):
+            with m.If(written == k):
+                m.d.sync += slot.eq(queue.r_data)
+    with m.If(pop):
+        m.d.sync += read.eq(~read)
+    m.d.sync += count.eq(count + incoming - pop)
+    head = Signal(ENTRY_LAYOUT, name=f"{name}_head")
+    m.d.comb += head.eq(Mux(read, slots[1], slots[0]))
+    return SimpleNamespace(head=head, valid=count != 0, pop=pop)

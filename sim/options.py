@@ -15,7 +15,8 @@ from . import backends
 from .result import InputError
 
 __all__ = [
-    "FIELD_HELP", "Parser", "parse_int", "parse_bool", "parse_float", "parse_optional_float",
+    "FIELD_HELP", "Parser", "parse_int", "parse_seed", "parse_bool", "parse_float",
+    "parse_optional_float",
     "parse_roi", "add_config_flags", "config_overrides", "make_config", "add_backend_flag",
     "backend_options", "add_scene_flags", "scene_spec", "check_out_file", "check_out_dir",
 ]
@@ -31,7 +32,7 @@ FIELD_HELP = {
     "overlap_frames": "take the next frame while the last is matched (yes or no)",
     "matcher": "paper (frame stores, row groups: the paper's schedule) or streaming (every "
                "disparity each cycle as the pixels arrive, no frame stores; experimental: "
-               "camera faults can hang it, docs/gateware.md)",
+               "below 100 MHz in the core, docs/gateware.md)",
     "max_camera_skew": "most cycles between the cameras' frame starts (0-65535)",
     "gradient_threshold": "thinning threshold T on the 7-bit gradient magnitude (0-62)",
     "dark_level": "7-bit column-sum level below which Sobel replaces Sobel-Ratio",
@@ -68,6 +69,14 @@ def parse_int(text):
         return int(text, 10)
     except ValueError:
         raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+
+
+def parse_seed(text):
+    """A placement seed: a whole number from 1."""
+    value = parse_int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"a placement seed is a whole number from 1: {text!r}")
+    return value
 
 
 def parse_bool(text):

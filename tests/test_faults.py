@@ -23,7 +23,14 @@ from helpers import (
 )
 
 OVERLAP = SMALL.replace(overlap_frames=True)
+STREAMING = SMALL.replace(matcher="streaming")
 PIXELS = SMALL.width * SMALL.height
+
+
+@pytest.fixture(params=[SMALL, STREAMING], ids=["paper-matcher", "streaming-matcher"])
+def config(request):
+    """Each case with either matcher: the faults are the same."""
+    return request.param
 
 
 def run(config, triplets, edit=None, **kwargs):
@@ -43,8 +50,9 @@ def triplets(small_images):
     return [small_images[k] for k in ("road", "tsukuba", "random")] + noise
 
 
-@pytest.mark.parametrize("config, stalls", [(SMALL, 0.0), (OVERLAP, 0.5)],
-                         ids=["32x24", "32x24-overlap-back-pressure"])
+@pytest.mark.parametrize("config, stalls", [(SMALL, 0.0), (OVERLAP, 0.5), (STREAMING, 0.2)],
+                         ids=["32x24", "32x24-overlap-back-pressure",
+                              "32x24-streaming-back-pressure"])
 def test_a_frame_cut_short_is_flagged_and_the_next_one_is_correct(config, triplets, stalls):
     # The centre camera's second frame stops at pixel 500; its third starts on time.
     def cut(n, camera, sent):
@@ -55,14 +63,16 @@ def test_a_frame_cut_short_is_flagged_and_the_next_one_is_correct(config, triple
     assert numbers[:2] == [1, 2] and len(numbers) >= 3
     assert_good_or_flagged(config, frames, triplets, bad={2})
     assert "short.center" in events
-    # The last good distance stays that of frame 1 while frame 2 is reported spoilt; the cut
-    # is known only when frame 3 starts, so by then it is two frames old.
+    # The last good distance stays that of frame 1 while frame 2 is reported spoilt. The
+    # paper's matcher knows of the cut when frame 3 starts, so by then it is two frames old;
+    # the streaming one as soon as the others are a FIFO ahead of the centre, before that.
     first, spoilt = frames[0], frames[1]
-    assert spoilt["latest"] == {**first["latest"], "age": 2}
+    age = 1 if config.matcher == "streaming" else 2
+    assert spoilt["latest"] == {**first["latest"], "age": age}
     assert first["latest"]["valid"] and first["latest"]["frame"] == 1
 
 
-def test_a_frame_too_long_is_flagged_and_the_next_one_is_correct(triplets):
+def test_a_frame_too_long_is_flagged_and_the_next_one_is_correct(config, triplets):
     rng = np.random.default_rng(3)
     extra = elements(rng.integers(0, 256, (1, 40)))
     extra[0] = 0                                   # not a `first`
@@ -70,40 +80,40 @@ def test_a_frame_too_long_is_flagged_and_the_next_one_is_correct(triplets):
     def longer(n, camera, sent):
         return sent + extra if (n, camera) == (1, "left") else sent
 
-    frames, events = run(SMALL, triplets, longer)
+    frames, events = run(config, triplets, longer)
     assert [f["frame"] for f in frames][:2] == [1, 2]
-    assert_good_or_flagged(SMALL, frames, triplets, bad={2})
+    assert_good_or_flagged(config, frames, triplets, bad={2})
     assert events.count("stray.left") == 1
 
 
-def test_stray_pixels_long_after_a_frame_are_flagged_but_spoil_no_frame(triplets):
+def test_stray_pixels_long_after_a_frame_are_flagged_but_spoil_no_frame(config, triplets):
     # Ten pixels without a `first` just before the right camera's third frame: the second
     # was whole, and is reported as such.
     def stray(n, camera, sent):
         return [0] * 10 + sent if (n, camera) == (2, "right") else sent
 
-    frames, events = run(SMALL, triplets, stray)
+    frames, events = run(config, triplets, stray)
     assert [f["frame"] for f in frames] == [1, 2, 3, 4, 5]
-    assert_good_or_flagged(SMALL, frames, triplets, bad=set())
+    assert_good_or_flagged(config, frames, triplets, bad=set())
     assert events == ["stray.right"]
 
 
 @pytest.mark.parametrize("pixels", [10, 60, 90, 3 * SMALL.width + 6])
-def test_a_frame_cut_before_it_leaves_the_extractor_is_a_missing_frame(triplets, pixels):
+def test_a_frame_cut_before_it_leaves_the_extractor_is_a_missing_frame(config, triplets, pixels):
     # The centre camera sends a few pixels of its second frame (it is reset), then goes on.
     # Up to the extractor's latency (3W + 6) nothing of the frame reaches the matcher: frame 2
     # is never matched, and the frames after it keep their numbers.
     def reset(n, camera, sent):
         return sent[:pixels] if (n, camera) == (1, "center") else sent
 
-    frames, events = run(SMALL, triplets, reset)
+    frames, events = run(config, triplets, reset)
     numbers = [f["frame"] for f in frames]
     assert numbers[0] == 1 and 2 not in numbers and len(numbers) >= 3
-    assert_good_or_flagged(SMALL, frames, triplets, bad=set())
+    assert_good_or_flagged(config, frames, triplets, bad=set())
     assert events.count("short.center") == 1 and events.count("skew") == 1
 
 
-def test_a_camera_that_stops_mid_frame_does_not_stop_the_core(triplets):
+def test_a_camera_that_stops_mid_frame_does_not_stop_the_core(config, triplets):
     # The centre camera stops in its second frame and is silent for the third; it comes back
     # for the fourth. The second frame ends when the others begin the third: flagged.
     def stop(n, camera, sent):
@@ -111,13 +121,14 @@ def test_a_camera_that_stops_mid_frame_does_not_stop_the_core(triplets):
             return sent
         return sent[:400] if n == 1 else []
 
-    frames, events = run(SMALL, triplets, stop)
+    frames, events = run(config, triplets, stop)
     assert [f["frame"] for f in frames][:2] == [1, 2] and frames[-1]["frame"] >= 4
-    assert_good_or_flagged(SMALL, frames, triplets, bad={2})
+    assert_good_or_flagged(config, frames, triplets, bad={2})
     assert 3 not in [f["frame"] for f in frames] and events.count("skew") >= 1
 
 
-@pytest.mark.parametrize("config", [SMALL, OVERLAP], ids=["32x24", "32x24-overlap"])
+@pytest.mark.parametrize("config", [SMALL, OVERLAP, STREAMING],
+                         ids=["32x24", "32x24-overlap", "32x24-streaming"])
 def test_a_missing_frame_is_flagged_and_the_numbering_holds(config, triplets):
     # The right camera loses its second frame: frame 2 is never matched, and the frames after
     # it keep their numbers (1, 3, 4: each is matched with its own images).
@@ -148,37 +159,41 @@ def test_overlapping_frames_at_the_cameras_pace_with_gaps_and_back_pressure(trip
 
 @pytest.mark.parametrize("late, taken", [(200, True), (SMALL.max_camera_skew + 1, False)],
                          ids=["within-the-skew", "beyond-the-skew"])
-def test_cameras_out_of_step(triplets, late, taken):
-    frames, events = run(SMALL, triplets, offsets={"left": 0, "center": late, "right": 30})
+def test_cameras_out_of_step(config, triplets, late, taken):
+    frames, events = run(config, triplets, offsets={"left": 0, "center": late, "right": 30})
     if taken:
         assert [f["frame"] for f in frames] == [1, 2, 3, 4, 5] and "skew" not in events
     else:
         # (The late camera's `first` may also begin a frame of its own, which fails too.)
         assert frames == [] and events.count("skew") >= len(triplets)
-    assert_good_or_flagged(SMALL, frames, triplets, bad=set())
+    assert_good_or_flagged(config, frames, triplets, bad=set())
 
 
-@pytest.mark.parametrize("when", [300, PIXELS + 200], ids=["mid-frame", "mid-matching"])
-def test_after_a_reset_the_next_frame_is_correct(triplets, when):
-    # A reset during the second frame (while its pixels arrive, or while it is matched): the
-    # frames after it are numbered from 1 again and equal the model of their images.
-    frames, events = run(SMALL, triplets, resets=[SLOT + when])
+@pytest.mark.parametrize("when", ["mid-frame", "mid-matching"])
+def test_after_a_reset_the_next_frame_is_correct(config, triplets, when):
+    # A reset during the second frame (while its pixels arrive, or after, while it is matched:
+    # the streaming matcher matches as they arrive, its last rows are still in the extractors
+    # 50 cycles after the last pixel): the frames after it are numbered from 1 again and
+    # equal the model of their images.
+    after = {"mid-frame": 300, "mid-matching": PIXELS + (50 if config.matcher == "streaming"
+                                                            else 200)}[when]
+    frames, events = run(config, triplets, resets=[SLOT + after])
     assert [f["frame"] for f in frames] == [1, 1, 2, 3]
     for frame, triplet in zip(frames, [triplets[0], *triplets[2:]]):
         assert not frame["fault"]
-        assert_frame_equals_model(SMALL, frame, triplet)
-    if when < PIXELS:
+        assert_frame_equals_model(config, frame, triplet)
+    if after < PIXELS:
         # The rest of the frame under way is stray: each camera says so once.
         assert sorted(events) == [f"stray.{camera}" for camera in sorted(CAMERAS)]
 
 
-def test_the_last_good_distance_and_its_age(small_images):
+def test_the_last_good_distance_and_its_age(config, small_images):
     # Road, then two dark frames (nothing found), then road again.
     dark = tuple(np.zeros_like(image) for image in small_images["road"])
     triplets = [small_images["road"], dark, dark, small_images["road"]]
-    frames, _ = run(SMALL, triplets)
+    frames, _ = run(config, triplets)
     assert [f["frame"] for f in frames] == [1, 2, 3, 4]
-    assert_good_or_flagged(SMALL, frames, triplets, bad=set())
+    assert_good_or_flagged(config, frames, triplets, bad=set())
     found = frames[0]["result"]
     assert found["found"] and not frames[1]["result"]["found"]
     expected = {"valid": 1, "nearest_disparity": found["nearest_disparity"],

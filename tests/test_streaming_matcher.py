@@ -8,6 +8,7 @@ from trinocular.hdl.config import StereoConfig
 from trinocular.hdl.core import StereoCore
 from trinocular.hdl.post_filter import PostFilter
 from trinocular.hdl.streaming_matcher import (
+    TAKE_CYCLES,
     StreamingMatcher,
     alignment_depth,
     step_offsets,
@@ -19,7 +20,14 @@ from trinocular.sim.gateware.core_runner import run_core
 from trinocular.sim.gateware.units import run_streaming_matcher
 
 from conftest import SMALL, SMALL_PAPER
-from helpers import CAMERAS, assert_frame_equals_model, call, camera_streams, random_triplets
+from helpers import (
+    CAMERAS,
+    assert_frame_equals_model,
+    assert_good_or_flagged,
+    call,
+    camera_streams,
+    random_triplets,
+)
 
 WIDE = StereoConfig.preset("paper", width=64, height=32, max_disparity=12)
 
@@ -70,8 +78,8 @@ def test_back_to_back_frames_at_one_pixel_per_clock(config):
     dut = StreamingMatcher(config)
     # The last pixel's result: delay empty positions, each a cycle, then the pipeline.
     first_sent = events["sent"][0]
-    assert out[0] - first_sent == 2 + dut.delay + dut.latency
-    assert out[-1] - events["sent"][-1] == 2 + dut.delay + dut.latency
+    assert out[0] - first_sent == TAKE_CYCLES + dut.delay + dut.latency
+    assert out[-1] - events["sent"][-1] == TAKE_CYCLES + dut.delay + dut.latency
 
 
 @pytest.mark.parametrize("gaps,stalls", [(0.3, 0.0), (0.0, 0.1), (0.4, 0.3)])
@@ -96,33 +104,44 @@ def test_gaps_skew_and_back_pressure(gaps, stalls):
     assert events["idle"][-1] > out[-1]
 
 
-def test_back_pressure_beyond_the_fifo_is_flagged():
-    # Back-to-back frames and `o` held off on half the cycles: the FIFOs fill and overflow,
-    # pixels are lost, and the frames on `o` come out short.
+def test_back_pressure_beyond_the_fifo_spoils_a_frame_and_skips_the_next():
+    # Back-to-back frames and `o` held off on a tenth of the cycles: the unit falls behind
+    # the cameras by some 77 pixels a frame until a FIFO overflows in frame 5. That frame
+    # leaves `o` whole (W·H results) and flagged; frame 6 is not taken at all, so that the
+    # FIFOs drain; frame 7 is exact again.
     config = SMALL_PAPER
-    rng = np.random.default_rng(1)
-    frames = [random_frame(config, rng, 0.3) for _ in range(2)]
-    maps, events = run_streaming_matcher(config, frames, stalls=0.5)
-    assert events["overflow"]
-    assert sum(events["lengths"]) < 2 * config.width * config.height
-    assert all(fault for _, fault in events["frames"])
+    rng = np.random.default_rng(2)
+    frames = [random_frame(config, rng, 0.3) for _ in range(7)]
+    maps, events = run_streaming_matcher(config, frames, stalls=0.1, seed=1)
+    pixels = config.width * config.height
+    assert len(events["overflow"]) == 1 and 4 * pixels < events["overflow"][0] < 5 * pixels
+    assert events["lengths"] == [pixels] * 6
+    assert events["frames"] == [(n, n == 5) for n in (1, 2, 3, 4, 5, 7)]
+    good = [0, 1, 2, 3, 6]
+    assert_maps_equal_the_model(config, [frames[k] for k in good],
+                                [maps[k] for k in (0, 1, 2, 3, 5)])
 
 
-def test_skew_within_the_fifo_is_absorbed_and_beyond_it_flagged():
+@pytest.mark.parametrize("late, taken", [(SMALL_PAPER.max_camera_skew, True),
+                                         (SMALL_PAPER.max_camera_skew + 1, False)],
+                         ids=["within-the-skew", "beyond-the-skew"])
+def test_skew_within_max_camera_skew_is_absorbed_and_beyond_it_flagged(late, taken):
+    # The left camera starts `late` cycles after the others, every frame.
     config = SMALL_PAPER
     rng = np.random.default_rng(2)
     frames = [random_frame(config, rng, 0.3) for _ in range(2)]
-    depth = alignment_depth(config)
-    # The left camera starts as late as the FIFOs allow (their two cycles of latency aside):
-    # nothing lost, every map right.
-    maps, events = run_streaming_matcher(config, frames, offsets={"left": depth - 4})
-    assert_maps_equal_the_model(config, frames, maps)
-    assert not events["overflow"] and not events["skew"]
-    # Half a frame late: the others' FIFOs overflow, and the left camera's first pixel meets
-    # their later ones.
-    pixels = config.width * config.height
-    _, events = run_streaming_matcher(config, frames, offsets={"left": pixels // 2})
-    assert events["overflow"] and events["skew"]
+    slot = 2 * config.width * config.height
+    maps, events = run_streaming_matcher(config, frames, offsets={"left": late},
+                                         slot_cycles=slot)
+    assert not events["overflow"]
+    if taken:
+        assert_maps_equal_the_model(config, frames, maps)
+        assert not events["skew"] and events["frames"] == [(1, False), (2, False)]
+    else:
+        # Each frame is abandoned as its window ends (skew), the left camera's `first` with
+        # it: nothing is matched, nothing is written to the FIFOs beyond the window.
+        assert maps == [] and events["frames"] == [] and len(events["skew"]) == len(frames)
+        assert events["new_frame"] == [1, 2]
 
 
 def test_offsets_and_stages():
@@ -183,6 +202,19 @@ def test_every_frame_of_free_running_cameras_is_reported(config):
     for frame, triplet in zip(frames, triplets):
         assert not frame["fault"]
         assert_frame_equals_model(config, frame, triplet)
+
+
+def test_cameras_faster_than_the_core_lose_one_frame_in_a_few(small_images):
+    # Free-running cameras without blanking: the post filter's busy cycles after each frame
+    # put the core behind by that much a frame, and with a small FIFO (skew 16: 92 entries)
+    # one overflows in frame 4. It is reported flagged, frame 5 is skipped (the FIFOs drain),
+    # and the frames after it are exact: every frame reported is exact or flagged.
+    config = STREAMING.replace(max_camera_skew=16)
+    triplets = random_triplets(config, 7, seed=5)
+    frames = run_core(config, triplets, wait_ready=False, max_cycles=100_000)
+    assert [(f["frame"], f["fault"]) for f in frames] == [
+        (1, 0), (2, 0), (3, 0), (4, 1), (6, 0), (7, 0)]
+    assert_good_or_flagged(config, frames, triplets, bad={4})
 
 
 def test_gaps_skew_and_back_pressure_in_the_core(small_images):
