@@ -23,6 +23,7 @@ from .options import (
     make_config,
     parse_float,
     parse_int,
+    parse_seed,
     scene_spec,
 )
 from .result import InputError, staged_folder, write_atomically
@@ -287,9 +288,9 @@ def cmd_synth(args):
     from .flows.synth import asic_report_text, report_text, synthesize, synthesize_asic
 
     config = make_config(args)
-    if args.asic and (args.device is not None or args.freq is not None):
-        raise InputError("--asic synthesises to gates: --device and --freq are for the FPGA "
-                         "flow")
+    if args.asic and (args.device is not None or args.freq is not None or args.seed):
+        raise InputError("--asic synthesises to gates: --device, --freq and --seed are for "
+                         "the FPGA flow")
     freq = 100.0 if args.freq is None else args.freq
     if freq <= 0:
         raise InputError(f"--freq must be a positive number of MHz, not {freq:g}")
@@ -301,7 +302,7 @@ def cmd_synth(args):
         lines = asic_report_text(result)
     else:
         result = synthesize(config, device=args.device or "ecp5-25k", freq_mhz=freq,
-                            unit=args.unit, work_dir=args.keep)
+                            unit=args.unit, work_dir=args.keep, seeds=args.seed or [1])
         lines = report_text(result)
     for line in lines:
         print(line)
@@ -479,6 +480,9 @@ def build_parser():
                         "listed in bits")
     p.add_argument("--unit", choices=list(UNITS), default="core",
                    help="synthesise one unit instead of the core (default %(default)s)")
+    p.add_argument("--seed", type=parse_seed, nargs="+", default=None, metavar="N",
+                   help="nextpnr placement seeds, one place and route each; Fmax is the "
+                        "lowest (default 1)")
     p.add_argument("--json", metavar="FILE", help="also write the report as JSON")
     p.add_argument("--keep", metavar="DIR",
                    help="keep the Verilog, netlists and tool logs in DIR")

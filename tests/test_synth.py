@@ -13,7 +13,8 @@ from trinocular.sim.result import InputError
 from helpers import FLOW_TIMEOUT, assert_one_line_error, trinocular
 
 SMALL_FLAGS = ["--width", "32", "--height", "24", "--max-disparity", "8"]
-FIELDS = ("unit", "device", "target_mhz", "fmax_mhz", "meets_timing", "lut_mapper", "lut4",
+FIELDS = ("unit", "device", "target_mhz", "fmax_mhz", "fmax_by_seed", "meets_timing",
+          "lut_mapper", "lut4",
           "flip_flops",
           "block_rams", "multipliers", "carry_cells", "lut_rams", "utilisation",
           "cycles_per_frame", "frame_period_cycles", "frames_per_second",
@@ -23,8 +24,8 @@ FIELDS = ("unit", "device", "target_mhz", "fmax_mhz", "meets_timing", "lut_mappe
 @pytest.fixture(scope="module")
 def report(tmp_path_factory):
     out = tmp_path_factory.mktemp("synth")
-    proc = trinocular("synth", *SMALL_FLAGS, "--json", out / "report.json", "--keep",
-                      out / "work", timeout=FLOW_TIMEOUT)
+    proc = trinocular("synth", *SMALL_FLAGS, "--seed", "1", "2", "--json", out / "report.json",
+                      "--keep", out / "work", timeout=FLOW_TIMEOUT)
     assert proc.returncode == 0, proc.stderr[-3000:]
     return json.loads((out / "report.json").read_text()), proc, out
 
@@ -62,8 +63,20 @@ def test_printed_report_and_kept_logs(report):
     assert f"Fmax {result['fmax_mhz']:.1f} MHz" in proc.stdout
     assert "frames/s at Fmax (the paper needed 10)" in proc.stdout
     assert "yosys synth_ecp5" in proc.stderr and "nextpnr-ecp5" in proc.stderr
-    for name in ("core.il", "core.v", "core.json", "yosys.log", "nextpnr.log", "report.json"):
+    for name in ("core.il", "core.v", "core.json", "yosys.log", "nextpnr.log", "report.json",
+                 "nextpnr-seed2.log", "report-seed2.json"):
         assert (out / "work" / name).exists(), name
+
+
+@pytest.mark.slow
+def test_two_seeds_place_the_same_netlist_and_fmax_is_the_lower(report):
+    result, proc, out = report
+    by_seed = result["fmax_by_seed"]
+    assert sorted(by_seed) == ["1", "2"] and result["fmax_mhz"] == min(by_seed.values())
+    for seed, name in (("1", "report.json"), ("2", "report-seed2.json")):
+        clocks = json.loads((out / "work" / name).read_text())["fmax"]
+        assert by_seed[seed] == round(min(c["achieved"] for c in clocks.values()), 2)
+    assert f"the lowest of seeds 1: {by_seed['1']:.1f}, 2: {by_seed['2']:.1f}" in proc.stdout
 
 
 def test_bad_arguments_are_one_line_errors(tmp_path):
@@ -71,6 +84,7 @@ def test_bad_arguments_are_one_line_errors(tmp_path):
     assert_one_line_error(trinocular("synth", "--json", tmp_path / "no" / "r.json"),
                           "no such directory")
     assert_one_line_error(trinocular("synth", "--device", "ice40"), "invalid choice")
+    assert_one_line_error(trinocular("synth", "--seed", "0"), "a placement seed is a whole")
 
 
 # Yosys's CMOS transistor costs (kernel/cost.h, cmos_gate_cost; 16 for a D flip-flop in
@@ -123,7 +137,7 @@ def test_asic_memories_are_listed_apart(asic):
 
 def test_asic_flags_are_checked():
     assert_one_line_error(trinocular("synth", "--asic", "--device", "ecp5-85k"),
-                          "--device and --freq are for the FPGA flow")
+                          "--device, --freq and --seed are for the FPGA flow")
 
 
 def test_overlapping_frame_period_is_the_slower_of_matching_and_output():

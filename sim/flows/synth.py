@@ -30,7 +30,7 @@ from .tools import StepFailed, find_tool, prepare_tool, reporter, run_step
 
 __all__ = ["DEVICES", "PAPER_FRAMES_PER_SECOND", "PAPER_AND_GATES", "TRANSISTORS_PER_NAND2",
            "cycles_per_frame", "frame_period_cycles", "fpga_tools", "abc9_died", "synth_ecp5",
-           "synthesize", "synthesize_asic", "report_text", "asic_report_text"]
+           "and3_gates", "synthesize", "synthesize_asic", "report_text", "asic_report_text"]
 
 #: ``--device`` name → nextpnr-ecp5 flags. CABGA381 is offered by every size (the ULX3S's).
 DEVICES = {
@@ -162,44 +162,56 @@ def _export(config, unit, work, say):
 
 
 def synthesize(config, *, device="ecp5-25k", freq_mhz=100.0, unit="core", work_dir=None,
-               quiet=False):
+               quiet=False, seeds=(1,)):
     """Synthesise, place and route the core (or one of :data:`~.export.UNITS`) for an ECP5
     part; return the report as a dictionary.
 
     ``work_dir`` keeps the Verilog, the netlists and the tool logs (default: a temporary folder,
-    removed afterwards). Fields: ``unit``, ``device``, ``target_mhz``, ``fmax_mhz``,
-    ``meets_timing``, ``lut_mapper`` (:func:`synth_ecp5`), the cell counts (``lut4``,
-    ``flip_flops``, ``block_rams``, ``multipliers``, ``carry_cells``, ``lut_rams``), nextpnr's
-    ``utilisation`` (used / available per resource), and for the core ``cycles_per_frame``
-    (one frame's latency), ``frame_period_cycles`` (:func:`frame_period_cycles`),
-    ``frames_per_second`` (one frame a period at ``fmax_mhz``) and
-    ``paper_frames_per_second``; and the ``config``.
+    removed afterwards). ``seeds``: nextpnr's placement seeds, one place and route each of the
+    same netlist (logs ``nextpnr.log`` and ``report.json`` for the first, ``nextpnr-seed{N}``
+    for the others). Fields: ``unit``, ``device``, ``target_mhz``, ``fmax_mhz`` (the lowest
+    over the seeds), ``fmax_by_seed``, ``meets_timing`` (at every seed), ``lut_mapper``
+    (:func:`synth_ecp5`), the cell counts (``lut4``, ``flip_flops``, ``block_rams``,
+    ``multipliers``, ``carry_cells``, ``lut_rams``), nextpnr's ``utilisation`` (used /
+    available per resource), and for the core ``cycles_per_frame`` (one frame's latency),
+    ``frame_period_cycles`` (:func:`frame_period_cycles`), ``frames_per_second`` (one frame a
+    period at ``fmax_mhz``) and ``paper_frames_per_second``; and the ``config``.
     """
     if device not in DEVICES:
         raise InputError(f"unknown device {device!r} (choose from {', '.join(DEVICES)})")
+    seeds = list(seeds)
+    if not seeds or any(not isinstance(seed, int) or seed < 1 for seed in seeds):
+        raise InputError(f"placement seeds are whole numbers from 1, not {seeds}")
     say = reporter("synth", quiet)
     tools = fpga_tools(say, "yosys", "nextpnr-ecp5")
     yosys, nextpnr = tools["yosys"], tools["nextpnr-ecp5"]
+    fmax_by_seed = {}
     with _work_folder(work_dir, say) as work:
         top = _export(config, unit, work, say)
         mapper = synth_ecp5(say, yosys, work, "core.il", top, "core.json")
-        run_step(say, f"nextpnr-ecp5 place and route on {device} at {freq_mhz:g} MHz",
-              [nextpnr, *DEVICES[device], "--json", "core.json", "--freq", f"{freq_mhz:g}",
-               "--report", "report.json", "--seed", "1", "--timing-allow-fail"],
-              work, "nextpnr.log")
+        for k, seed in enumerate(seeds):
+            name = "" if k == 0 else f"-seed{seed}"
+            run_step(say, f"nextpnr-ecp5 place and route on {device} at {freq_mhz:g} MHz"
+                     + (f" (seed {seed})" if len(seeds) > 1 else ""),
+                     [nextpnr, *DEVICES[device], "--json", "core.json", "--freq",
+                      f"{freq_mhz:g}", "--report", f"report{name}.json", "--seed", str(seed),
+                      "--timing-allow-fail"],
+                     work, f"nextpnr{name}.log")
+            clocks = json.loads((work / f"report{name}.json").read_text()).get("fmax", {})
+            if not clocks:
+                raise InputError("nextpnr reported no clock: nothing to time")
+            fmax_by_seed[str(seed)] = round(min(c["achieved"] for c in clocks.values()), 2)
         stat = json.loads((work / "core.stat.json").read_text())
         report = json.loads((work / "report.json").read_text())
 
     cells = stat["design"]["num_cells_by_type"]
-    clocks = report.get("fmax", {})
-    if not clocks:
-        raise InputError("nextpnr reported no clock: nothing to time")
-    fmax = min(clock["achieved"] for clock in clocks.values())
+    fmax = min(fmax_by_seed.values())
     result = {
         "unit": unit,
         "device": device,
         "target_mhz": freq_mhz,
         "fmax_mhz": round(fmax, 2),
+        "fmax_by_seed": fmax_by_seed,
         "meets_timing": fmax >= freq_mhz,
         "lut_mapper": mapper,
         **{name: int(cells.get(cell, 0)) for cell, name in _CELLS.items()},
@@ -255,6 +267,16 @@ def _memories(netlist):
     return sorted(memories, key=lambda m: m["name"])
 
 
+def and3_gates(config, unit):
+    """The matcher's three-input AND gates in ``unit``: ``2 · lanes · parallel_disparities``
+    in the paper's matcher (a lane and a disparity of the block per polarity), ``2 ·
+    disparities`` in the streaming one (every step each cycle); None in a unit without one."""
+    streaming = unit == "streaming_matcher" or (unit == "core" and config.matcher == "streaming")
+    if streaming:
+        return 2 * config.disparities
+    return 2 * config.lanes * config.parallel_disparities if unit in ("core", "matcher") else None
+
+
 def synthesize_asic(config, *, unit="core", work_dir=None, quiet=False):
     """Generic gate-level synthesis of the core (or one of :data:`~.export.UNITS`); return the
     report as a dictionary.
@@ -264,8 +286,7 @@ def synthesize_asic(config, *, unit="core", work_dir=None, quiet=False):
     type → count); the ``memories`` (each ``name``, ``kind`` ROM or RAM, ``width``, ``depth``,
     ``bits``, ``read_ports``, ``write_ports``) with ``memory_bits``, ``rom_bits`` and
     ``ram_bits``, left out of the gate count; ``and3_gates`` (the matcher's three-input AND
-    gates, ``2 · lanes · parallel_disparities``, in the core and the matcher; None in the other
-    units) beside ``paper_and_gates``; the ``config``.
+    gates, :func:`and3_gates`) beside ``paper_and_gates``; the ``config``.
     """
     say = reporter("synth", quiet)
     yosys = fpga_tools(say, "yosys")["yosys"]
@@ -294,9 +315,7 @@ def synthesize_asic(config, *, unit="core", work_dir=None, quiet=False):
         "memory_bits": sum(m["bits"] for m in memories),
         "rom_bits": sum(m["bits"] for m in memories if m["kind"] == "ROM"),
         "ram_bits": sum(m["bits"] for m in memories if m["kind"] == "RAM"),
-        # The matcher's, in the units that hold it (None in the others).
-        "and3_gates": (2 * config.lanes * config.parallel_disparities
-                       if unit in ("core", "matcher") else None),
+        "and3_gates": and3_gates(config, unit),
         "paper_and_gates": PAPER_AND_GATES,
         "config": config.to_dict(),
     }
@@ -304,9 +323,12 @@ def synthesize_asic(config, *, unit="core", work_dir=None, quiet=False):
 
 def report_text(result):
     """The FPGA report as lines a person reads."""
+    by_seed = result.get("fmax_by_seed", {})
+    seeds = (f", the lowest of seeds {', '.join(f'{s}: {f:.1f}' for s, f in by_seed.items())}"
+             if len(by_seed) > 1 else "")
     lines = [f"{result['unit']} on {result['device']}: Fmax {result['fmax_mhz']:.1f} MHz "
              f"(target {result['target_mhz']:g} MHz: "
-             f"{'met' if result['meets_timing'] else 'NOT met'})"]
+             f"{'met' if result['meets_timing'] else 'NOT met'}{seeds})"]
     lines.append("  " + ", ".join(f"{result[name]} {name.replace('_', ' ')}"
                                   for name in _CELLS.values()))
     for resource, use in result["utilisation"].items():
