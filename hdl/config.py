@@ -9,10 +9,13 @@ from dataclasses import asdict, dataclass, fields, replace
 
 from .tables import SUPPORT_MAX
 
-__all__ = ["StereoConfig", "MAX_SIZE", "PRESETS", "DEFAULT_PRESET", "MATCHERS", "require_config"]
+__all__ = ["StereoConfig", "MAX_SIZE", "MAX_DISPARITY", "PRESETS", "DEFAULT_PRESET", "MATCHERS", "require_config"]
 
 #: Largest frame side the address counters are sized for.
 MAX_SIZE = 4096
+
+#: Largest ``max_disparity`` (the frame must also be wider than twice it).
+MAX_DISPARITY = 1023
 
 
 def _check_int(name, value, lo, hi=None):
@@ -40,7 +43,8 @@ class StereoConfig:
     max_disparity : int
         Largest disparity searched, ``Dmax``, in pixels; disparities ``0 … Dmax`` are matched
         (§4.3, default 96). Must be below ``width / 2`` so that every disparity has a valid
-        column.
+        column, and at most :data:`MAX_DISPARITY` (1023: 1280 × 720 needs some 240–320 for
+        the near range 256 × 256 has at 96).
     half_disparities : bool
         Beyond the paper: match the odd separations of the left and right edges too, so that
         disparities come in half pixels, ``0, ½, 1, … Dmax`` (default True; False is the
@@ -168,7 +172,7 @@ class StereoConfig:
     def __post_init__(self):
         _check_int("width", self.width, 8, MAX_SIZE)
         _check_int("height", self.height, 5, MAX_SIZE)
-        _check_int("max_disparity", self.max_disparity, 0, 255)
+        _check_int("max_disparity", self.max_disparity, 0, MAX_DISPARITY)
         _check_int("lanes", self.lanes, 1, 64)
         _check_int("parallel_disparities", self.parallel_disparities, 1, 256)
         for name in ("half_disparities", "overlap_frames"):
@@ -184,7 +188,7 @@ class StereoConfig:
         _check_int("segment_min_pixels", self.segment_min_pixels, 1, 5)
         _check_int("histogram_window", self.histogram_window, 0, 16)
         _check_int("histogram_threshold", self.histogram_threshold, 0, MAX_SIZE * MAX_SIZE)
-        _check_int("min_disparity", self.min_disparity, 0, 255)
+        _check_int("min_disparity", self.min_disparity, 0, MAX_DISPARITY)
         _check_int("standing_pixels", self.standing_pixels, 1, SUPPORT_MAX)
         _check_float("baseline_m", self.baseline_m)
         _check_float("focal_px", self.focal_px)

@@ -63,8 +63,8 @@ def command(name, triplet, work, *extra):
 
 @pytest.mark.parametrize("name", CONFIGURED)
 @pytest.mark.parametrize("flags, fragments", [
-    (["--max-disparity", "9999"], ["max_disparity must be an integer from 0 to 255, not 9999"]),
-    (["--max-disparity", "-1"], ["max_disparity must be an integer from 0 to 255, not -1"]),
+    (["--max-disparity", "9999"], ["max_disparity must be an integer from 0 to 1023, not 9999"]),
+    (["--max-disparity", "-1"], ["max_disparity must be an integer from 0 to 1023, not -1"]),
     (["--lanes", "7"], ["height must be a multiple of lanes", "lanes 7"]),
     (["--lanes", "seven"], ["argument --lanes: not an integer: 'seven'"]),
     (["--width", "-5"], ["width", "-5"]),

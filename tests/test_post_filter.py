@@ -30,7 +30,8 @@ def with_histogram(counts, config=UNGATED, seed=0):
     SMALL.replace(histogram_window=0, histogram_threshold=4),
     SMALL.replace(histogram_window=2, min_disparity=0, histogram_threshold=20),
     UNGATED.replace(roi=(4, 2, 28, 20), histogram_threshold=6),
-], ids=["default", "paper", "w0", "w2-dmin0", "roi"])
+    SMALL.replace(width=620, height=8, max_disparity=300, histogram_threshold=3),
+], ids=["default", "paper", "w0", "w2-dmin0", "roi", "dmax300"])
 def test_equals_the_model_on_random_maps(config):
     rng = np.random.default_rng(config.histogram_window + config.histogram_threshold)
     maps = []

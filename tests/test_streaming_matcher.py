@@ -17,7 +17,7 @@ from trinocular.hdl.streaming_matcher import (
 from trinocular.sim import model
 from trinocular.sim.flows.synth import frame_period_cycles
 from trinocular.sim.gateware.core_runner import run_core
-from trinocular.sim.gateware.units import run_streaming_matcher
+from trinocular.sim.gateware.units import run_matcher, run_streaming_matcher
 
 from conftest import SMALL, SMALL_PAPER
 from helpers import (
@@ -142,6 +142,22 @@ def test_skew_within_max_camera_skew_is_absorbed_and_beyond_it_flagged(late, tak
         # it: nothing is matched, nothing is written to the FIFOs beyond the window.
         assert maps == [] and events["frames"] == [] and len(events["skew"]) == len(frames)
         assert events["new_frame"] == [1, 2]
+
+
+@pytest.mark.parametrize("matcher", ["paper", "streaming"])
+def test_max_disparity_beyond_255(matcher):
+    # Dmax 256 on a frame wide enough (520 > 2 · 256): 257 steps, both matchers, the model's
+    # maps (a wide frame of one row group, so that it simulates in seconds).
+    config = StereoConfig.preset("paper", width=520, height=8, max_disparity=256,
+                                 min_disparity=0)
+    frames = [random_frame(config, np.random.default_rng(9), 0.2)]
+    if matcher == "streaming":
+        maps, events = run_streaming_matcher(config, frames)
+        assert events["frames"] == [(1, False)]
+    else:
+        maps = [(d, m) for _, d, m in run_matcher(config, frames)[0]]
+    assert_maps_equal_the_model(config, frames, maps)
+    assert (maps[0][0] > 255).any()
 
 
 def test_offsets_and_stages():
