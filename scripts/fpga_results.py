@@ -16,9 +16,14 @@ Runs, each through `trinocular.sim.flows.synth` exactly as `trinocular synth` do
 * ``asic_matcher``, ``asic_core``: NAND2 equivalents of the matcher alone and of the whole core
   (paper's configuration), memories listed apart;
 * ``tracker_25k``, ``asic_tracker``: the gap tracker after the core (``hdl/tracker.py``) on
-  ECP5-25k and as gates.
+  ECP5-25k and as gates;
+* ``streaming_25k``, ``streaming_640x480_25k``, ``streaming_1280x720_85k``: the defaults with
+  the streaming matcher (``--matcher streaming``) at 256 x 256, 640 x 480 and 1280 x 720
+  (Dmax 255), each placed with seeds 1, 2 and 3 (Fmax the lowest);
+  ``asic_streaming_matcher``: the streaming matcher alone as gates (the paper's configuration,
+  beside ``asic_matcher``).
 
-About six minutes on this machine; progress on stderr.
+About fifty minutes on this machine; progress on stderr.
 """
 
 import argparse
@@ -36,6 +41,11 @@ KEEP_UP = PAPER.replace(parallel_disparities=8, overlap_frames=True)
 LARGE = PAPER.replace(width=640, height=480)
 HALF = StereoConfig.preset("half")
 ROBUST = StereoConfig.preset("robust")
+STREAMING = ROBUST.replace(matcher="streaming")
+STREAMING_640 = STREAMING.replace(width=640, height=480)
+STREAMING_720 = STREAMING.replace(width=1280, height=720, max_disparity=255)
+#: Placement seeds of the streaming runs.
+SEEDS = (1, 2, 3)
 
 RUNS = {
     "paper_25k": lambda: synthesize(PAPER, device="ecp5-25k"),
@@ -47,7 +57,67 @@ RUNS = {
     "asic_core": lambda: synthesize_asic(PAPER, unit="core"),
     "tracker_25k": lambda: synthesize(PAPER, device="ecp5-25k", unit="tracker"),
     "asic_tracker": lambda: synthesize_asic(PAPER, unit="tracker"),
+    "streaming_25k": lambda: synthesize(STREAMING, device="ecp5-25k", seeds=SEEDS),
+    "streaming_640x480_25k": lambda: synthesize(STREAMING_640, device="ecp5-25k", seeds=SEEDS),
+    "streaming_1280x720_85k": lambda: synthesize(STREAMING_720, device="ecp5-85k", seeds=SEEDS),
+    "asic_streaming_matcher": lambda: synthesize_asic(PAPER.replace(matcher="streaming"),
+                                                      unit="streaming_matcher"),
 }
+
+#: The streaming runs' targets: (run, what, MHz at every seed, frames/s, most block RAMs).
+STREAMING_TARGETS = [
+    ("streaming_25k", "the streaming matcher, 256×256 Dmax 96 on ECP5-25k: ≥ 100 MHz at each "
+                      "of three seeds, ≥ 1500 frames/s, ≤ 32 block RAMs", 100, 1500, 32),
+    ("streaming_640x480_25k", "the streaming matcher, 640×480 Dmax 96: ≥ 300 frames/s",
+     None, 300, None),
+    ("streaming_1280x720_85k", "the streaming matcher, 1280×720 Dmax 255: ≥ 60 frames/s, "
+                               "≤ 64 block RAMs", None, 60, 64),
+]
+
+
+def _streaming_row(name, r):
+    c = r["config"]
+    seeds = ", ".join(f"{f:.1f}" for f in r["fmax_by_seed"].values())
+    latency = r["cycles_per_frame"] - c["width"] * c["height"]
+    return (f"| {name} | {c['width']}×{c['height']}, Dmax {c['max_disparity']} | "
+            f"{r['device']} | **{r['fmax_mhz']:.1f}** ({seeds}) | {r['lut4']} | "
+            f"{r['flip_flops']} | {r['utilisation']['DP16KD']['used']} of "
+            f"{r['utilisation']['DP16KD']['available']} | {r['frame_period_cycles']} | "
+            f"**{r['frames_per_second']:.0f}** | {latency} | {r['lut_mapper']} |")
+
+
+def _streaming_report(results):
+    names = [name for name, *_ in STREAMING_TARGETS if name in results]
+    if not names:
+        return []
+    lines = [
+        "",
+        "## The streaming matcher",
+        "",
+        "The defaults (the robust preset) with `--matcher streaming`: every disparity each cycle "
+        "as the pixels arrive, no frame stores. Each run is placed with nextpnr seeds "
+        f"{', '.join(map(str, SEEDS))} (`trinocular synth --seed 1 2 3`); Fmax is the lowest, "
+        "the seeds' own in brackets. Cycles/frame: the frame period (W·H and the post "
+        "filter's busy cycles); latency: cycles from a frame's last camera pixel to its last "
+        "result.",
+        "",
+        "| run | configuration | device | Fmax MHz (seeds) | LUT4 | FF | DP16KD | cycles/frame | "
+        "frames/s | latency | LUT mapper |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    lines += [_streaming_row(name, results[name]) for name in names]
+    lines += ["", "| target | measured | reached |", "|---|---|---|"]
+    for name, what, mhz, fps, brams in STREAMING_TARGETS:
+        if name not in results:
+            continue
+        r = results[name]
+        used = r["utilisation"]["DP16KD"]["used"]
+        ok = ((mhz is None or r["fmax_mhz"] >= mhz) and r["frames_per_second"] >= fps and
+              (brams is None or used <= brams))
+        lines.append(f"| {what} | {r['fmax_mhz']:.1f} MHz (lowest seed), "
+                     f"{r['frames_per_second']:.0f} frames/s, {used} block RAMs | "
+                     f"{'yes' if ok else '**no**'} |")
+    return lines
 
 
 def _fpga_row(name, r):
@@ -128,7 +198,8 @@ def write_report(results, out):
             f"of its own, so they are replicated P times ({k['block_rams']} block RAMs at "
             "P = 8).",
         ]
-    for name in ("asic_matcher", "asic_core"):
+    lines += _streaming_report(results)
+    for name in ("asic_matcher", "asic_streaming_matcher", "asic_core"):
         if name not in results:
             continue
         a = results[name]
