@@ -9,7 +9,8 @@ from dataclasses import asdict, dataclass, fields, replace
 
 from .tables import SUPPORT_MAX
 
-__all__ = ["StereoConfig", "MAX_SIZE", "MAX_DISPARITY", "PRESETS", "DEFAULT_PRESET", "MATCHERS", "require_config"]
+__all__ = ["StereoConfig", "MAX_SIZE", "MAX_DISPARITY", "PRESETS", "DEFAULT_PRESET", "MATCHERS",
+           "require_config"]
 
 #: Largest frame side the address counters are sized for.
 MAX_SIZE = 4096

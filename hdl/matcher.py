@@ -69,22 +69,11 @@ def matcher_members(config):
     the three segment streams in, the D / V / M stream out, and the frame and fault signals
     (their meanings in :class:`Matcher`)."""
     segments = In(raster_signature(input_layout(EDGE_LAYOUT)))
-    return {
-        "left": segments,
-        "center": segments,
-        "right": segments,
-        "o": Out(stream.Signature(match_layout(config))),
-        "ready": Out(1),
-        "frame": Out(FRAME_BITS),
-        "busy": Out(1),
-        "hold": In(1),
-        "idle": Out(1),
-        "stray": In(CAMERA_FLAGS),
-        "fault": Out(1),
-        "skew": Out(1),
-        "new_frame": Out(1),
-        "started": Out(FRAME_BITS),
-    }
+    return {"left": segments, "center": segments, "right": segments,
+            "o": Out(stream.Signature(match_layout(config))),
+            "ready": Out(1), "frame": Out(FRAME_BITS), "busy": Out(1), "hold": In(1),
+            "idle": Out(1), "stray": In(CAMERA_FLAGS), "fault": Out(1), "skew": Out(1),
+            "new_frame": Out(1), "started": Out(FRAME_BITS)}
 
 
 class Matcher(wiring.Component):

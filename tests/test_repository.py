@@ -65,3 +65,26 @@ def test_nothing_points_outside_the_repository():
         for pattern in (outside, issue):
             match = pattern.search(text)
             assert match is None, f"{path.relative_to(ROOT)}: {match.group(0)!r}"
+
+
+#: The sizes a newcomer can read: no module of the package longer, no function longer.
+MODULE_LINES, FUNCTION_LINES, SIM_TOP_MODULES = 650, 200, 12
+
+
+def test_modules_and_functions_stay_readable():
+    import ast
+
+    too_long = []
+    for package in ("hdl", "sim"):
+        for path in sorted((ROOT / package).rglob("*.py")):
+            text = path.read_text()
+            name = path.relative_to(ROOT)
+            if text.count("\n") > MODULE_LINES:
+                too_long.append(f"{name}: {text.count(chr(10))} lines")
+            for node in ast.walk(ast.parse(text)):
+                if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                    lines = node.end_lineno - node.lineno + 1
+                    if lines > FUNCTION_LINES:
+                        too_long.append(f"{name}: {node.name} is {lines} lines")
+    assert too_long == []
+    assert len(list((ROOT / "sim").glob("*.py"))) <= SIM_TOP_MODULES
