@@ -527,7 +527,7 @@ class StreamingMatcher(wiring.Component):
             edges[c] = Mux(in_frame & empty, 0, x.data)
             # The rest of a camera's frame, once it gives empty pixels, is dropped.
             drop = pad[c] & rdy[c] & ours
-            pops[c] = Mux(in_frame, (go & pixel & ~empty) | drop, stale[c] | go)
+            pops[c] = Mux(in_frame, (go & pixel) | drop, stale[c] | go)
             with m.If(in_frame & (over | starved)):
                 m.d.sync += pad[c].eq(1)
         m.d.comb += go.eq(en & Mux(in_frame, Cat(*supply.values()).all(), start))

@@ -197,12 +197,14 @@ def synthesize(config, *, device="ecp5-25k", freq_mhz=100.0, unit="core", work_d
                       f"{freq_mhz:g}", "--report", f"report{name}.json", "--seed", str(seed),
                       "--timing-allow-fail"],
                      work, f"nextpnr{name}.log")
-            clocks = json.loads((work / f"report{name}.json").read_text()).get("fmax", {})
+            placed = json.loads((work / f"report{name}.json").read_text())
+            if k == 0:
+                report = placed                   # its utilisation is the report's
+            clocks = placed.get("fmax", {})
             if not clocks:
                 raise InputError("nextpnr reported no clock: nothing to time")
             fmax_by_seed[str(seed)] = round(min(c["achieved"] for c in clocks.values()), 2)
         stat = json.loads((work / "core.stat.json").read_text())
-        report = json.loads((work / "report.json").read_text())
 
     cells = stat["design"]["num_cells_by_type"]
     fmax = min(fmax_by_seed.values())
