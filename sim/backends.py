@@ -96,16 +96,19 @@ def _from_frame(config, backend, frame):
                         fault=frame["fault"], extra=extra)
 
 
-def run_verilator(config, left, center, right, *, gaps=0.0, stalls=0.0, seed=0, progress=False):
+def run_verilator(config, left, center, right, *, gaps=0.0, stalls=0.0, seed=0, trace=None,
+                  progress=False):
     """The exported Verilog of the core under Verilator (:mod:`trinocular.sim.gateware.verilated`).
 
     The first run of a configuration builds the model (15 to 60 s, reported on stderr) into the
     cache; later runs reuse it. Every map comes out of the Verilog, as for ``amaranth``.
+    ``trace`` (a :class:`~trinocular.sim.gateware.verilated.TraceWindow`) writes a waveform
+    from a traced build of its own.
     """
     from .gateware import verilated
 
     frame = verilated.run(config, left, center, right, gaps=gaps, stalls=stalls, seed=seed,
-                          quiet=not progress)
+                          trace=trace, quiet=not progress)
     return _from_frame(config, "verilator", frame)
 
 

@@ -142,9 +142,15 @@ def cmd_run(args):
         if out is not None:
             print(f"  wrote {out}/ (maps as .npy, disparity.png, edges.png, histogram.png, "
                   f"result.json)")
-        if args.vcd is not None:
-            print(f"  wrote {args.vcd} and {Path(args.vcd).with_suffix('.gtkw')}")
+        _say_wave(args)
     return 0
+
+
+def _say_wave(args):
+    wave = args.vcd or args.fst
+    if wave is not None:
+        print(f"  wrote {wave} ({Path(wave).stat().st_size / 1e6:.1f} MB) and "
+              f"{Path(wave).with_suffix('.gtkw')}")
 
 
 def cmd_demo(args):
@@ -178,6 +184,7 @@ def cmd_demo(args):
         print(f"error:    {error:+.2f} m ({100 * error / truth['lead_distance_m']:+.1f} %)")
     if out is not None:
         print(f"wrote {out}/")
+    _say_wave(args)
     return 0
 
 
@@ -207,15 +214,21 @@ def cmd_track(args):
     base.pop("width", None)
     base.pop("height", None)
     options = backend_options(args)
+    traced = args.trace_frame
+    if traced is not None and sequence.count and traced >= sequence.count:
+        raise InputError(f"--trace-frame {traced}: the sequence has {sequence.count} frames "
+                         f"(0 to {sequence.count - 1})")
+    wave = {k: options.pop(k) for k in ("vcd", "trace") if k in options and traced is not None}
     config = None
     bar = _progress(sequence.count or None, f"track ({args.backend})", "frame")
 
     def results():
         nonlocal config
-        for triplet in sequence.triplets(notes=api.note):
+        for k, triplet in enumerate(sequence.triplets(notes=api.note)):
             if config is None:
                 config = api.config_for(triplet[1], **{**base, **config_overrides(args)})
-            yield api.run(config, *triplet, backend=args.backend, **options)
+            yield api.run(config, *triplet, backend=args.backend, **options,
+                          **(wave if k == traced else {}))
             bar.update()
 
     try:
@@ -234,6 +247,9 @@ def cmd_track(args):
         print("  " + row.text())
     print(f"  {summary['found_frames']} of {len(rows)} frames with a vehicle; wrote {out}/ "
           f"(track.csv, track.png, track.json)")
+    if traced is not None and traced >= len(rows):
+        raise InputError(f"--trace-frame {traced}: the sequence had {len(rows)} frames")
+    _say_wave(args)
     return 0
 
 
@@ -420,7 +436,7 @@ def build_parser():
                                    "with its age. Writes track.csv, track.png and track.json.")
     p.add_argument("source", nargs="+", metavar="DIR | LEFT CENTER RIGHT",
                    help="the sequence folder, or the left, centre and right videos")
-    add_backend_flag(p)
+    add_backend_flag(p, frames=True)
     p.set_defaults(backend="numpy")
     for action in p._actions:
         if action.dest == "backend":

@@ -150,26 +150,68 @@ def make_config(args, **base):
         raise InputError(str(exc)) from None
 
 
-def add_backend_flag(parser):
+def add_backend_flag(parser, *, frames=False):
     parser.add_argument("--backend", choices=list(backends.BACKENDS), default="verilator",
                         help="implementation to run: verilator (the exported Verilog, built "
                              "once per configuration and cached), numpy (the bit-exact model, "
                              "fastest) or amaranth (the gateware in the Amaranth simulator; "
                              "slow, use small frames) (default %(default)s)")
-    parser.add_argument("--vcd", metavar="FILE",
-                        help="with --backend amaranth: write the waveform of the gateware to "
-                             "FILE, and a GTKWave save file beside it (.gtkw)")
+    waves = parser.add_argument_group(
+        "waveforms", "of the gateware, with a GTKWave save file beside (same name, .gtkw); "
+        "the Verilator backend traces a build of its own (compiled once, cached)")
+    waves.add_argument("--vcd", metavar="FILE",
+                       help="write the waveform to FILE as VCD (--backend verilator or amaranth)")
+    waves.add_argument("--fst", metavar="FILE",
+                       help="write it as FST, GTKWave's compact format (--backend verilator)")
+    waves.add_argument("--trace-from", type=parse_int, metavar="CYCLE",
+                       help="first cycle traced, from the first after reset (default 0; "
+                            "--backend verilator)")
+    waves.add_argument("--trace-cycles", type=parse_int, metavar="N",
+                       help="cycles traced (default: to the end of the run; --backend "
+                            "verilator)")
+    if frames:
+        waves.add_argument("--trace-frame", type=parse_int, metavar="K",
+                           help="trace only frame K of the sequence (as the table numbers "
+                                "them; default: every frame into the same file, the last "
+                                "one's left)")
 
 
 def backend_options(args):
-    """Options for the chosen backend, from --vcd; a progress bar for the simulators."""
-    if args.backend != "amaranth":
-        if args.vcd is not None:
-            raise InputError("--vcd needs the Amaranth simulator (--backend amaranth)")
-        return {"progress": True} if args.backend == "verilator" else {}
-    options = {"progress": True}
-    if args.vcd is not None:
-        options["vcd"] = check_out_file("--vcd", args.vcd)
+    """Options for the chosen backend, from the waveform flags; a progress bar for the
+    simulators. Each bad combination is an :class:`InputError`."""
+    wave = args.vcd if args.fst is None else args.fst
+    flag = "--vcd" if args.fst is None else "--fst"
+    window = [f for f, v in (("--trace-from", args.trace_from),
+                             ("--trace-cycles", args.trace_cycles),
+                             ("--trace-frame", getattr(args, "trace_frame", None)))
+              if v is not None]
+    if args.vcd is not None and args.fst is not None:
+        raise InputError("give --vcd or --fst, not both")
+    if wave is None and window:
+        raise InputError(f"{window[0]} needs --vcd FILE or --fst FILE")
+    if wave is not None and args.backend == "numpy":
+        raise InputError(f"{flag} needs a gateware backend (--backend verilator or amaranth): "
+                         "the numpy model has no waveform")
+    if args.backend == "amaranth" and (args.fst is not None or
+                                       set(window) & {"--trace-from", "--trace-cycles"}):
+        what = "--fst" if args.fst is not None else "--trace-from and --trace-cycles"
+        raise InputError(f"{what} need --backend verilator (the Amaranth simulator writes "
+                         "the whole run as VCD)")
+    for name, value, low in (("--trace-from", args.trace_from, 0),
+                             ("--trace-cycles", args.trace_cycles, 1),
+                             ("--trace-frame", getattr(args, "trace_frame", None), 0)):
+        if value is not None and value < low:
+            raise InputError(f"{name} {value}: must be at least {low}")
+    options = {"progress": True} if args.backend != "numpy" else {}
+    if wave is None:
+        return options
+    path = check_out_file(flag, wave)
+    if args.backend == "amaranth":
+        options["vcd"] = path
+    else:
+        from .gateware.verilated import TraceWindow
+
+        options["trace"] = TraceWindow(path, args.trace_from or 0, args.trace_cycles)
     return options
 
 

@@ -111,9 +111,10 @@ def test_vcd_holds_the_ports_under_readable_names(runs):
     assert "$" not in "".join(line for line in gtkw.splitlines() if line.startswith("bench."))
 
 
-def test_vcd_needs_the_amaranth_backend(tsukuba_files, tmp_path):
-    proc = trinocular("run", *tsukuba_files, "--max-disparity", "8", "--vcd", tmp_path / "x.vcd")
-    assert_one_line_error(proc, "--vcd needs the Amaranth simulator")
+def test_vcd_needs_a_gateware_backend(tsukuba_files, tmp_path):
+    proc = trinocular("run", *tsukuba_files, "--max-disparity", "8", "--backend", "numpy",
+                      "--vcd", tmp_path / "x.vcd")
+    assert_one_line_error(proc, "--vcd needs a gateware backend")
 
 
 def test_vcd_folder_must_exist(tsukuba_files, tmp_path):

@@ -22,6 +22,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
@@ -34,6 +35,7 @@ from ...hdl.post_filter import histogram_layout, result_layout
 from ..flows.export import ports_of, to_verilog
 from ..flows.tools import find_tool
 from ..result import SUPPORT_MAPS, InputError
+from . import waves
 from .stimulus import (
     FEATURE_PORTS,
     camera_gaps,
@@ -53,6 +55,14 @@ _HARNESS = "harness.cpp"
 #: The gap tracker's top module and harness (Vtrinocular_tracker).
 TRACKER_TOP = "trinocular_tracker"
 _TRACKER_HARNESS = "tracker_harness.cpp"
+#: Waveform formats of a traced build: Verilator's flags, and the sources it adds. Verilator's
+#: FST writer compresses with LZ4, whose headers few machines have: the harness brings the
+#: library's two files (harness/lz4/, BSD 2-clause, from lz4 1.9 as the `lz4` package on PyPI
+#: ships it), compiled into the harness, and links without the system's -llz4.
+TRACE_FORMATS = {"vcd": (("--trace",), ()),
+                 "fst": (("--trace-fst", "-CFLAGS", "-I..", "lz4.c"), ("lz4/lz4.c", "lz4/lz4.h"))}
+#: The make flags of an FST build: Verilator's LDLIBS without -llz4.
+_FST_MAKEFLAGS = " LDLIBS=-lz"
 #: The header both harnesses include.
 _HARNESS_IO = "harness_io.h"
 #: The Python sources besides `trinocular.hdl` whose text a harness build depends on (its key).
@@ -144,16 +154,23 @@ def _build_key(config, harness, version, extra=""):
     return digest.hexdigest()
 
 
-def build(config, *, quiet=False):
-    """The harness binary for ``config``, built if its cache folder does not hold it yet.
+def build(config, *, trace=None, quiet=False):
+    """The harness binary for ``config``, built if its cache folder does not hold it yet;
+    with ``trace`` (``"vcd"`` or ``"fst"``) a build that can write that waveform, cached beside
+    the other.
 
     Returns ``(path, built)``: ``built`` is False when the cached build was reused.
     """
     def design():
         probe = Probe(config)
-        return to_verilog(probe, TOP, ports=probe.ports())
+        text = to_verilog(probe, TOP, ports=probe.ports())
+        return waves.hide_temporaries(text) if trace else text
 
-    return _build(config, design, TOP, _HARNESS, "core", quiet=quiet)
+    if trace not in (None, *TRACE_FORMATS):
+        raise ValueError(f"trace must be one of {TRACE_FORMATS} or None, not {trace!r}")
+    flags, files = TRACE_FORMATS[trace] if trace else ((), ())
+    return _build(config, design, TOP, _HARNESS, "core" + (f" traced {trace}" if trace else ""),
+                  quiet=quiet, flags=flags, files=files)
 
 
 def build_tracker(config, params, *, quiet=False):
@@ -171,15 +188,17 @@ def build_tracker(config, params, *, quiet=False):
                   f"tracker {sorted(asdict(params).items())}", quiet=quiet)
 
 
-def _build(config, design, top, harness_name, what, *, quiet):
+def _build(config, design, top, harness_name, what, *, quiet, flags=(), files=()):
     say = (lambda message: None) if quiet else _say
     start = time.monotonic()
     folder_of = resources.files(__package__).joinpath("harness")
     harness = folder_of.joinpath(harness_name).read_text()
     common = folder_of.joinpath(_HARNESS_IO).read_text()
+    sources = {harness_name: harness, _HARNESS_IO: common,
+               **{Path(name).name: folder_of.joinpath(name).read_text() for name in files}}
     command = verilator_command()
     version = subprocess.run([command, "--version"], capture_output=True, text=True).stdout
-    key = _build_key(config, harness + common, version, extra=what)
+    key = _build_key(config, "".join(sources.values()), version, extra=" ".join([what, *flags]))
     folder = cache_root() / "verilator" / key[:16]
     binary = folder / "harness"
     if binary.exists():
@@ -198,13 +217,12 @@ def _build(config, design, top, harness_name, what, *, quiet):
             return binary, False
         say(f"exporting the {config.width}x{config.height} {what.split()[0]} (Dmax "
             f"{config.max_disparity}) to Verilog")
-        _compile(command, design(), {harness_name: harness, _HARNESS_IO: common}, folder,
-                 say, top, harness_name)
+        _compile(command, design(), sources, folder, say, top, harness_name, flags)
     say(f"built in {time.monotonic() - start:.0f} s")
     return binary, True
 
 
-def _compile(command, text, sources, folder, say, top, harness_name):
+def _compile(command, text, sources, folder, say, top, harness_name, flags):
     work = Path(tempfile.mkdtemp(prefix="build-", dir=folder.parent))
     (work / f"{top}.v").write_text(text)
     for name, source in sources.items():
@@ -213,7 +231,8 @@ def _compile(command, text, sources, folder, say, top, harness_name):
         "15 to 60 s)")
     args = [command, "--cc", "--exe", "--build", "-j", "2", "-Wno-fatal", "-Wno-lint",
             "-Wno-style", "--top-module", top, "-O3", "--x-assign", "0", "--x-initial", "0",
-            "-MAKEFLAGS", _MAKEFLAGS, "-o", "harness", f"{top}.v", harness_name]
+            "-MAKEFLAGS", _MAKEFLAGS + (_FST_MAKEFLAGS if "--trace-fst" in flags else ""),
+            *flags, "-o", "harness", f"{top}.v", harness_name]
     proc = subprocess.run(args, cwd=work, capture_output=True, text=True)
     built = work / "obj_dir" / "harness"
     if proc.returncode != 0 or not built.exists():
@@ -226,15 +245,36 @@ def _compile(command, text, sources, folder, say, top, harness_name):
     work.rename(folder)
 
 
+@dataclass(frozen=True)
+class TraceWindow:
+    """A waveform to write: cycles ``start`` … ``start + cycles − 1`` of a run (to its end
+    without ``cycles``) into ``path``, VCD or, for a ``.fst`` path, FST; a GTKWave save file
+    beside it (``.gtkw``)."""
+
+    path: Path
+    start: int = 0
+    cycles: int | None = None
+
+    @property
+    def format(self):
+        return "fst" if Path(self.path).suffix.lower() == ".fst" else "vcd"
+
+
 def run(config, left, center, right, *, gaps=0.0, stalls=0.0, seed=0, max_cycles=None,
-        quiet=False):
-    """Run one triplet through the Verilated core.
+        trace=None, quiet=False):
+    """Run one triplet through the Verilated core; with ``trace`` (a :class:`TraceWindow`)
+    a traced build writes its waveform.
 
     Returns the same dict as :func:`drive.run_core` gives per frame (with ``features``), plus
     ``total_cycles`` (simulated), ``seconds`` (the harness's wall time, process start and file
     input/output included) and ``loop_seconds`` (its cycle loop alone).
+
+    Raises
+    ------
+    InputError
+        The trace window starts past the end of the run (the file is removed).
     """
-    binary, _ = build(config, quiet=quiet)
+    binary, _ = build(config, trace=trace.format if trace else None, quiet=quiet)
     pixels = config.width * config.height
     bins = config.disparities
     if max_cycles is None:
@@ -252,8 +292,14 @@ def run(config, left, center, right, *, gaps=0.0, stalls=0.0, seed=0, max_cycles
             gap_rows.tofile(f)
             np.array([stall.size], dtype="<u4").tofile(f)
             stall.tofile(f)
+        window = []
+        if trace is not None:
+            modules = waves.verilog_signals((binary.parent / f"{TOP}.v").read_text())
+            window = [str(trace.path), str(trace.start),
+                      str(max_cycles if trace.cycles is None else trace.cycles),
+                      *waves.dump_scopes(modules, TOP)]
         start = time.perf_counter()
-        proc = subprocess.run([str(binary), str(tmp / "in.bin"), str(tmp / "out.bin")],
+        proc = subprocess.run([str(binary), str(tmp / "in.bin"), str(tmp / "out.bin"), *window],
                               capture_output=True, text=True)
         seconds = time.perf_counter() - start
         if proc.returncode != 0:
@@ -266,6 +312,12 @@ def run(config, left, center, right, *, gaps=0.0, stalls=0.0, seed=0, max_cycles
     hist_raw = out[head + pixels:head + pixels + bins]
     taps = out[head + pixels + bins:].reshape(9, pixels)
 
+    if trace is not None:
+        if trace.start >= cycles:
+            Path(trace.path).unlink(missing_ok=True)
+            raise InputError(f"the trace window starts at cycle {trace.start}, past the end of "
+                             f"the run ({cycles} cycles)")
+        waves.write_save_file(trace.path, modules, TOP)
     disparity, multi = maps_of(maps_raw.tolist(), config, match_layout(config))
     result = {name: field_reader(result_layout(config), name)(raw_result) for name in
               ("nearest_disparity", "found", "peak_count", "distance_cm")}

@@ -2,7 +2,13 @@
 // camera images in with the gap patterns the Python side chose, holds the map stream's ready low
 // on the cycles the stall pattern says, and writes every output back. One frame per run.
 //
-//   harness INPUT OUTPUT
+//   harness INPUT OUTPUT [TRACE FROM CYCLES [LEVEL:SCOPE ...]]
+//
+// A build with tracing (verilator --trace or --trace-fst) writes the waveform of cycles
+// FROM … FROM + CYCLES − 1 to TRACE (VCD or FST): every cycle twice, settled before its rising
+// edge at 10 ns · cycle and after it at 10 ns · cycle + 5 ns (the Amaranth simulator's clock);
+// of the scopes given as $dumpvars does (LEVEL 1: the scope's own signals, 0: all below it),
+// else of every scope.
 //
 // INPUT (little-endian): u32 magic 'TRI1', u32 width, u32 height, u32 bins, u64 max_cycles,
 //   3 × width·height bytes of pixels (left, center, right), 3 × width·height bytes of idle
@@ -18,10 +24,23 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <vector>
 #include "Vtrinocular_probe.h"
 #include "verilated.h"
 #include "harness_io.h"
+#if VM_TRACE_FST
+#include "verilated_fst_c.h"
+using Trace = VerilatedFstC;
+#elif VM_TRACE
+#include "verilated_vcd_c.h"
+using Trace = VerilatedVcdC;
+#endif
+#if VM_TRACE    // a time in ps, when the cycle is in the window
+#define DUMP(time) if (tracing && cycle >= trace_from && cycle < trace_to) trace.dump(time)
+#else
+#define DUMP(time)
+#endif
 
 struct Camera {
     const uint8_t *pixels, *gaps;
@@ -44,7 +63,7 @@ struct Tap {
 };
 
 int main(int argc, char **argv) {
-    if (argc != 3) die("usage: harness INPUT OUTPUT");
+    if (argc != 3 && argc < 6) die("usage: harness INPUT OUTPUT [TRACE FROM CYCLES [LEVEL:SCOPE ...]]");
     FILE *in = std::fopen(argv[1], "rb");
     if (!in) die("cannot open input");
     if (get<uint32_t>(in) != 0x31495254) die("bad magic");
@@ -59,7 +78,28 @@ int main(int argc, char **argv) {
     std::fclose(in);
 
     Verilated::commandArgs(argc, argv);
+#if VM_TRACE
+    const bool tracing = argc >= 6;
+    if (tracing) Verilated::traceEverOn(true);
+#else
+    if (argc >= 6) die("this build has no tracing (build it with tracing to write a waveform)");
+#endif
     Vtrinocular_probe top;
+#if VM_TRACE
+    Trace trace;
+    const uint64_t trace_from = tracing ? std::strtoull(argv[4], nullptr, 10) : 0;
+    const uint64_t trace_to = tracing ? trace_from + std::strtoull(argv[5], nullptr, 10) : 0;
+    if (tracing) {
+        for (int k = 6; k < argc; ++k) {
+            const char *colon = std::strchr(argv[k], ':');
+            if (!colon) die("a trace scope is LEVEL:SCOPE");
+            trace.dumpvars(std::atoi(argv[k]), colon + 1);
+        }
+        top.trace(&trace, 99);
+        trace.open(argv[3]);
+        if (!trace.isOpen()) die("cannot open the trace file");
+    }
+#endif
     Camera left(&images[0], &gaps[0], pixels), center(&images[pixels], &gaps[pixels], pixels),
         right(&images[2 * pixels], &gaps[2 * pixels], pixels);
     std::vector<uint64_t> map, histogram;
@@ -83,6 +123,7 @@ int main(int argc, char **argv) {
         top.PORT(o, ready) = stall[cycle % stall.size()];
         top.clk = 0;    // the falling edge has no logic: one evaluation settles both
         top.eval();
+        DUMP(10000 * cycle);
         if (!started && (top.PORT(left, valid) || top.PORT(center, valid) || top.PORT(right, valid))) {
             started = true;
             first_cycle = cycle;
@@ -105,8 +146,12 @@ int main(int argc, char **argv) {
         if (done && histogram.size() == bins && map.size() == pixels) { ++cycle; break; }
         top.clk = 1;
         top.eval();
+        DUMP(10000 * cycle + 5000);
         left.edge(); center.edge(); right.edge();
     }
+#if VM_TRACE
+    if (tracing) trace.close();
+#endif
     const uint64_t loop_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
         std::chrono::steady_clock::now() - loop_start).count();
     if (!(done && histogram.size() == bins && map.size() == pixels)) {
