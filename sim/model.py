@@ -26,6 +26,7 @@ from ..hdl.tables import (
 
 __all__ = [
     "column_sums", "gradient", "thin", "segment_filter", "features", "widen", "match",
+    "match_support", "SUPPORT_VOTE_CAP", "SUPPORT_DECAY_SHIFT", "SUPPORT_MARGIN",
     "histogram", "histogram_support", "standing", "window_histogram", "nearest_peak",
     "post_filter", "PeakResult", "ModelResult",
     "stereo",
@@ -203,6 +204,90 @@ def match(right, center, left, config):
         np.copyto(best[:, cols], np.int16(step), where=hit)
     multi = hits > 1
     return best, multi
+
+
+# --- beyond the paper: a per-pixel rule with support (docs/model.md §2.2) -----------------------
+
+#: The support rule's constants (docs/model.md §2.2): a vote's cap, the decay of a step's
+#: running support (a shift), and the margin the winner needs over the runner-up.
+SUPPORT_VOTE_CAP = 17
+SUPPORT_DECAY_SHIFT = 4
+SUPPORT_MARGIN = 1
+
+
+def _shifted(a, offset, fill):
+    """``out[:, x] = a[:, x + offset]``, ``fill`` where that is outside the row."""
+    out = np.full_like(a, fill)
+    w = a.shape[1]
+    if offset >= 0:
+        out[:, :w - offset] = a[:, offset:]
+    else:
+        out[:, -offset:] = a[:, :w + offset]
+    return out
+
+
+def match_support(right, center, left, config):
+    """Dual matching with support (docs/model.md §2.2): among the steps that hit, the one whose
+    three edges agree best in gradient magnitude along the row wins, instead of the largest.
+
+    ``right``, ``center`` and ``left`` are :func:`features` dictionaries (``gradient``,
+    ``segments_pos``, ``segments_neg``). For every step ``s`` with offsets ``(a, b)``
+    (:func:`side_offsets`) and polarity ``p`` that hits (:func:`match`'s AND)::
+
+        spread_p,s(y, x) = max − min of |g_R(y, x−a)|, Cmag_p(y, x), |g_L(y, x+b)|
+        Cmag_p(y, x)     = max of |g_C(y, x+o)|, o ∈ {−1, 0, 1}, where C_p(y, x+o)
+        w_s(y, x)        = max(0, CAP − min over the hitting p of spread_p,s)   (0: no hit)
+        A_s(y, x)        = A_s(y, x−1) − (A_s(y, x−1) >> K) + w_s(y, x),   A_s(y, −1) = 0
+
+    ``D(y, x)`` is the step with the largest ``A_s`` among those that hit, kept only if it
+    leads the best of the others (0 if none) by ``MARGIN``, else :data:`NO_MATCH` (so two steps
+    that tie give no match). ``M`` is :func:`match`'s (more than one step hit). ``CAP``, ``K`` and
+    ``MARGIN`` are :data:`SUPPORT_VOTE_CAP`, :data:`SUPPORT_DECAY_SHIFT` and
+    :data:`SUPPORT_MARGIN`: ``A_s`` stays below ``CAP · 2^K`` (9 bits).
+    """
+    keys = ("segments_pos", "segments_neg")
+    mag = {name: np.abs(f["gradient"].astype(np.int32))
+           for name, f in (("right", right), ("center", center), ("left", left))}
+    h, w = mag["center"].shape
+    wide, cmag = [], []
+    for key in keys:
+        edge = center[key].astype(bool)
+        near = [_shifted(edge, o, False) for o in (-1, 0, 1)]
+        wide.append(near[0] | near[1] | near[2])
+        cmag.append(np.maximum.reduce([np.where(e, _shifted(mag["center"], o, 0), -1)
+                                       for e, o in zip(near, (-1, 0, 1))]))
+    lowest = np.int32(-1)
+    best = np.full((h, w), lowest, np.int32)       # A of the leading step so far
+    runner_up = np.full((h, w), lowest, np.int32)  # the best A of the other hitting steps
+    disparity = np.full((h, w), NO_MATCH, np.int16)
+    hits = np.zeros((h, w), np.uint16)
+    for step in range(config.disparities):
+        a, b = side_offsets(step, config)
+        cols = slice(a, w - b)
+        m_r, m_l = mag["right"][:, :w - a - b], mag["left"][:, a + b:]
+        hit = np.zeros((h, w), bool)
+        spread = np.full((h, w), np.iinfo(np.int32).max, np.int32)
+        for p, key in enumerate(keys):
+            hit_p = right[key][:, :w - a - b] & wide[p][:, cols] & left[key][:, a + b:]
+            m_c = cmag[p][:, cols]
+            sp = (np.maximum(np.maximum(m_r, m_l), m_c) - np.minimum(np.minimum(m_r, m_l), m_c))
+            hit[:, cols] |= hit_p
+            spread[:, cols] = np.where(hit_p, np.minimum(spread[:, cols], sp), spread[:, cols])
+        vote = np.where(hit, np.maximum(0, SUPPORT_VOTE_CAP - spread), 0)
+        support = np.empty((h, w), np.int32)
+        running = np.zeros(h, np.int32)
+        for x in range(w):          # along each row, as the pixels arrive
+            running = running - (running >> SUPPORT_DECAY_SHIFT) + vote[:, x]
+            support[:, x] = running
+        # (A step that ties the leader takes over: either way the pair leads by 0, no match.)
+        leads = hit & (support >= best)
+        runner_up = np.where(leads, best, np.where(hit, np.maximum(runner_up, support),
+                                                   runner_up))
+        best = np.where(leads, support, best)
+        np.copyto(disparity, np.int16(step), where=leads)
+        hits += hit
+    kept = best - np.maximum(runner_up, 0) >= SUPPORT_MARGIN
+    return np.where(kept, disparity, NO_MATCH).astype(np.int16), hits > 1
 
 
 # --- §4.1 post filtering -------------------------------------------------------------------------
