@@ -211,7 +211,8 @@ def backend_options(args):
     else:
         from .gateware.verilated import TraceWindow
 
-        options["trace"] = TraceWindow(path, args.trace_from or 0, args.trace_cycles)
+        options["trace"] = TraceWindow(path, args.trace_from or 0, args.trace_cycles,
+                                       format=flag[2:])
     return options
 
 

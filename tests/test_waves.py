@@ -186,6 +186,14 @@ def test_a_window_past_the_end_is_an_error(traced, tmp_path):
     assert not path.exists()
 
 
+def test_the_flag_not_the_name_chooses_the_format(tmp_path):
+    assert verilated.TraceWindow(tmp_path / "a.fst").format == "fst"
+    assert verilated.TraceWindow(tmp_path / "a.fst", format="vcd").format == "vcd"
+    assert verilated.TraceWindow(tmp_path / "a.wave").format == "vcd"
+    with pytest.raises(ValueError, match="format must be one of vcd, fst"):
+        verilated.TraceWindow(tmp_path / "a.vcd", format="lxt")
+
+
 @pytest.mark.slow
 def test_fst_holds_the_window(tmp_path, small_images):
     path = tmp_path / "w.fst"

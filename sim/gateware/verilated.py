@@ -248,16 +248,21 @@ def _compile(command, text, sources, folder, say, top, harness_name, flags):
 @dataclass(frozen=True)
 class TraceWindow:
     """A waveform to write: cycles ``start`` … ``start + cycles − 1`` of a run (to its end
-    without ``cycles``) into ``path``, VCD or, for a ``.fst`` path, FST; a GTKWave save file
-    beside it (``.gtkw``)."""
+    without ``cycles``) into ``path``, as ``format`` (``"vcd"`` or ``"fst"``; without it, FST
+    for a ``.fst`` path, else VCD); a GTKWave save file beside it (``.gtkw``)."""
 
     path: Path
     start: int = 0
     cycles: int | None = None
+    format: str | None = None
 
-    @property
-    def format(self):
-        return "fst" if Path(self.path).suffix.lower() == ".fst" else "vcd"
+    def __post_init__(self):
+        if self.format is None:
+            kind = "fst" if Path(self.path).suffix.lower() == ".fst" else "vcd"
+            object.__setattr__(self, "format", kind)
+        if self.format not in TRACE_FORMATS:
+            raise ValueError(f"format must be one of {', '.join(TRACE_FORMATS)}, not "
+                             f"{self.format!r}")
 
 
 def run(config, left, center, right, *, gaps=0.0, stalls=0.0, seed=0, max_cycles=None,
