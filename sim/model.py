@@ -249,13 +249,13 @@ def match_support(right, center, left, config):
     mag = {name: np.abs(f["gradient"].astype(np.int32))
            for name, f in (("right", right), ("center", center), ("left", left))}
     h, w = mag["center"].shape
-    wide, cmag = [], []
+    wide = [widen(center[key]) for key in keys]
+    cmag = []              # Cmag_p: −1 where C'_p is 0
     for key in keys:
         edge = center[key].astype(bool)
-        near = [_shifted(edge, o, False) for o in (-1, 0, 1)]
-        wide.append(near[0] | near[1] | near[2])
-        cmag.append(np.maximum.reduce([np.where(e, _shifted(mag["center"], o, 0), -1)
-                                       for e, o in zip(near, (-1, 0, 1))]))
+        cmag.append(np.maximum.reduce([np.where(_shifted(edge, o, False),
+                                                _shifted(mag["center"], o, 0), -1)
+                                       for o in (-1, 0, 1)]))
     lowest = np.int32(-1)
     best = np.full((h, w), lowest, np.int32)       # A of the leading step so far
     runner_up = np.full((h, w), lowest, np.int32)  # the best A of the other hitting steps
