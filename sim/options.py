@@ -194,9 +194,10 @@ def backend_options(args):
                          "the numpy model has no waveform")
     if args.backend == "amaranth" and (args.fst is not None or
                                        set(window) & {"--trace-from", "--trace-cycles"}):
-        what = "--fst" if args.fst is not None else "--trace-from and --trace-cycles"
-        raise InputError(f"{what} need --backend verilator (the Amaranth simulator writes "
-                         "the whole run as VCD)")
+        what = ("--fst needs" if args.fst is not None else
+                "--trace-from and --trace-cycles need")
+        raise InputError(f"{what} --backend verilator (the Amaranth simulator writes the "
+                         "whole run as VCD)")
     for name, value, low in (("--trace-from", args.trace_from, 0),
                              ("--trace-cycles", args.trace_cycles, 1),
                              ("--trace-frame", getattr(args, "trace_frame", None), 0)):
