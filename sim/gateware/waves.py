@@ -56,12 +56,16 @@ def verilog_signals(text):
     return modules
 
 
+def _dumped(modules, top):
+    """The modules of ``modules`` (module names of the Verilog, ``top.core.matcher``) whose
+    signals a traced run dumps: ``top`` and those at most :data:`TRACED_DEPTH` below it."""
+    return [name for name in modules
+            if name == top or (name.startswith(f"{top}.") and name.count(".") <= TRACED_DEPTH)]
+
+
 def dump_scopes(modules, top):
-    """The harness's ``LEVEL:SCOPE`` arguments: each module of ``modules`` (module names of the
-    Verilog, ``top.core.matcher``) at most :data:`TRACED_DEPTH` below ``top``, its own signals."""
-    return [f"1:TOP.{name}" for name in modules
-            if name == top or (name.startswith(f"{top}.") and
-                               name.count(".") <= TRACED_DEPTH)]
+    """The harness's ``LEVEL:SCOPE`` arguments: each dumped module's own signals."""
+    return [f"1:TOP.{name}" for name in _dumped(modules, top)]
 
 
 def _trace_name(scope, name, width):
@@ -89,7 +93,7 @@ def write_save_file(wave, modules, top):
                     if pattern.match(name):
                         save.trace(_trace_name(top, name, width),
                                    datafmt="bin" if width == 1 else "hex")
-        for scope in (s.split(":", 1)[1][len("TOP."):] for s in dump_scopes(modules, top)):
+        for scope in _dumped(modules, top):
             if scope == top:
                 continue
             with save.group(scope[len(top) + 1:], closed=True):
