@@ -10,7 +10,8 @@ from dataclasses import asdict, dataclass, fields, replace
 from .tables import SUPPORT_MAX
 
 __all__ = ["StereoConfig", "MAX_SIZE", "MAX_DISPARITY", "PRESETS", "DEFAULT_PRESET", "MATCHERS",
-           "require_config"]
+           "PIXEL_RULES", "SUPPORT_MAGNITUDE_SHIFT", "SUPPORT_VOTE_CAP", "SUPPORT_DECAY_SHIFT",
+           "SUPPORT_MARGIN", "require_config"]
 
 #: Largest frame side the address counters are sized for.
 MAX_SIZE = 4096
@@ -69,6 +70,12 @@ class StereoConfig:
         ``overlap_frames`` apply); ``"streaming"``: every disparity each cycle as the pixels
         arrive, no frame stores, every frame taken
         (:class:`~trinocular.hdl.streaming_matcher.StreamingMatcher`). The same maps.
+    pixel_rule : str
+        Which of the steps that hit a pixel gives its disparity: ``"largest"`` (default), the
+        paper's (§4.3: the nearest, "based on safety considerations"); ``"support"`` (beyond
+        the paper, docs/model.md §2.2), the step whose three edges agree best in gradient
+        magnitude along the row, and no match where two steps tie. ``"support"`` needs the
+        streaming matcher (it sees every step of a pixel in the same cycle).
     max_camera_skew : int
         Most clock cycles between the first and the last of the three cameras' start of a
         frame (their ``first`` pixels, as they reach the matcher; default 256). Cameras
@@ -152,6 +159,7 @@ class StereoConfig:
     parallel_disparities: int = 1
     overlap_frames: bool = False
     matcher: str = "paper"
+    pixel_rule: str = "largest"
     max_camera_skew: int = 256
     gradient_threshold: int = 6
     dark_level: int = 8
@@ -182,6 +190,12 @@ class StereoConfig:
         if self.matcher not in MATCHERS:
             raise ValueError(f"matcher must be one of {', '.join(MATCHERS)}, not "
                              f"{self.matcher!r}")
+        if self.pixel_rule not in PIXEL_RULES:
+            raise ValueError(f"pixel_rule must be one of {', '.join(PIXEL_RULES)}, not "
+                             f"{self.pixel_rule!r}")
+        if self.pixel_rule == "support" and self.matcher != "streaming":
+            raise ValueError("pixel_rule 'support' needs matcher 'streaming' (the paper "
+                             "matcher sees a pixel's steps in different cycles)")
         _check_int("max_camera_skew", self.max_camera_skew, 0, 65535)
         _check_int("gradient_threshold", self.gradient_threshold, 0, 62)
         _check_int("dark_level", self.dark_level, 1, 127)
@@ -316,6 +330,19 @@ class StereoConfig:
 
 #: The matchers ``StereoConfig.matcher`` names.
 MATCHERS = ("paper", "streaming")
+
+#: The per-pixel rules ``StereoConfig.pixel_rule`` names (docs/model.md §2 and §2.2).
+PIXEL_RULES = ("largest", "support")
+
+#: The support rule's constants (docs/model.md §2.2): the gradient magnitudes it compares are
+#: ``|g| >> SUPPORT_MAGNITUDE_SHIFT`` (4 bits), a vote's cap, the decay of a step's running
+#: support (a shift), and the margin the winner needs over the runner-up (1: it is the only
+#: step with the largest support). Chosen on Tsukuba col2/3/4 (``scripts/pixel_rules.py``);
+#: the model and the streaming matcher read them here.
+SUPPORT_MAGNITUDE_SHIFT = 2
+SUPPORT_VOTE_CAP = 5
+SUPPORT_DECAY_SHIFT = 3
+SUPPORT_MARGIN = 1
 
 #: Named sets of fields over the defaults, each stating every field in which they differ.
 #: ``robust`` (the defaults, :data:`DEFAULT_PRESET`): the half preset with the geometry check of

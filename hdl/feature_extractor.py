@@ -1,13 +1,14 @@
 """Feature extraction of one camera: gradient PROM, thinning, segment filter (§4.2, figure 3)."""
 
-from amaranth.hdl import Cat, Module, Mux, Signal, signed
+from amaranth.hdl import Cat, Module, Mux, Signal, Value, signed
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
 from . import gradient, segment_filter, thinning
-from .config import require_config
+from .config import SUPPORT_MAGNITUDE_SHIFT, require_config
 from .gradient import Gradient
-from .raster import EDGE_LAYOUT, input_layout, raster_signature
+from .line_buffer import LineBuffer
+from .raster import EDGE_LAYOUT, MAGNITUDE_BITS, input_layout, raster_signature, segment_layout
 from .segment_filter import SegmentFilter
 from .tables import GRADIENT_BITS, gradient_table
 from .thinning import Thinning
@@ -45,9 +46,11 @@ class FeatureExtractor(wiring.Component):
     -------
     i : In(raster stream of 8-bit pixels)
         Payload ``data`` (the pixel) and ``first``. Always ready.
-    o : Out(raster stream of :data:`~trinocular.hdl.raster.EDGE_LAYOUT`)
+    o : Out(raster stream of :func:`~trinocular.hdl.raster.segment_layout`)
         The segment bits of every pixel, in raster order, ``first`` on pixel ``(0, 0)``; valid
-        exactly once per pixel of a frame.
+        exactly once per pixel of a frame. With the ``support`` pixel rule, the pixel's
+        gradient magnitude ``|g| >> SUPPORT_MAGNITUDE_SHIFT`` beside them (delayed to them by
+        a line buffer of ``2 · width + 4`` values).
     gradient : Out(raster stream of signed 7-bit gradients)
         The gradient of every pixel, for inspection, in raster order like ``o``.
     edges : Out(raster stream of :data:`~trinocular.hdl.raster.EDGE_LAYOUT`)
@@ -85,7 +88,7 @@ class FeatureExtractor(wiring.Component):
         self._segments = SegmentFilter(config.width, config.height, config.segment_min_pixels)
         super().__init__({
             "i": In(raster_signature(input_layout(8))),
-            "o": Out(raster_signature(input_layout(EDGE_LAYOUT))),
+            "o": Out(raster_signature(input_layout(segment_layout(config)))),
             "gradient": Out(raster_signature(input_layout(signed(GRADIENT_BITS)))),
             "edges": Out(raster_signature(input_layout(EDGE_LAYOUT))),
             "short": Out(1),
@@ -119,7 +122,9 @@ class FeatureExtractor(wiring.Component):
         dropped = Signal()  # an output of a frame cut short before its first output left
         for port, unit in ((self.o, segments), (self.gradient, gradient), (self.edges, thinning)):
             m.d.comb += [
-                port.payload.data.eq(unit.o.payload.data),
+                # (`o` may carry the magnitude beside the segment bits: `_magnitudes`.)
+                Value.cast(port.payload.data)[:len(Value.cast(unit.o.payload.data))].eq(
+                    unit.o.payload.data),
                 port.payload.first.eq(unit.o.payload.first),
                 port.valid.eq(unit.o.valid & unit.o.payload.inside &
                               (~dropped if port is self.o else 1)),
@@ -195,6 +200,8 @@ class FeatureExtractor(wiring.Component):
             gradient.i.payload.data.eq(pixel),
             gradient.i.payload.first.eq(first),
         ]
+        if c.pixel_rule == "support":
+            self._magnitudes(m, gradient)
         for source, sink in ((gradient, thinning), (thinning, segments)):
             m.d.comb += [
                 sink.i.valid.eq(source.o.valid),
@@ -202,3 +209,23 @@ class FeatureExtractor(wiring.Component):
                 sink.i.payload.first.eq(source.o.payload.first),
             ]
         return m
+
+    def _magnitudes(self, m, gradient):
+        """``|g| >> SUPPORT_MAGNITUDE_SHIFT`` of the pixel whose segment bits are on ``o``, beside
+        them: from the gradient unit's output, delayed by the thinning's and the segment
+        filter's latencies (elements) in a line buffer stepped with it, and by their output
+        registers (cycles)."""
+        (thin_latency, thin_cycles), (segment_latency, segment_cycles) = (
+            unit.timing(self._config.width) for unit in (thinning, segment_filter))
+        m.submodules.magnitudes = delay = LineBuffer(MAGNITUDE_BITS,
+                                                     thin_latency + segment_latency)
+        value = gradient.o.payload.data
+        magnitude = Mux(value[-1], -value, value)[:GRADIENT_BITS - 1]
+        m.d.comb += [delay.en.eq(gradient.o.valid),
+                     delay.i.eq(magnitude >> SUPPORT_MAGNITUDE_SHIFT)]
+        delayed = delay.o[0]
+        for k in range(thin_cycles + segment_cycles):
+            registered = Signal(MAGNITUDE_BITS, name=f"magnitude_{k}")
+            m.d.sync += registered.eq(delayed)
+            delayed = registered
+        m.d.comb += self.o.payload.data.magnitude.eq(delayed)

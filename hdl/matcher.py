@@ -10,7 +10,7 @@ from .admission import CAMERA_FLAGS, FRAME_BITS, FrameAdmission
 from .config import require_config
 from .frame_store import FrameStore, word_layout
 from .memories import NO_COLLISIONS, read_value
-from .raster import EDGE_LAYOUT, input_layout, raster_signature
+from .raster import input_layout, raster_signature, segment_layout
 from .schedule import (
     INPUT_STAGES,
     MATCH_STAGES,
@@ -68,7 +68,7 @@ def matcher_members(config):
     :class:`~trinocular.hdl.streaming_matcher.StreamingMatcher` with ``overflow`` beside them):
     the three segment streams in, the D / V / M stream out, and the frame and fault signals
     (their meanings in :class:`Matcher`)."""
-    segments = In(raster_signature(input_layout(EDGE_LAYOUT)))
+    segments = In(raster_signature(input_layout(segment_layout(config))))
     return {"left": segments, "center": segments, "right": segments,
             "o": Out(stream.Signature(match_layout(config))),
             "ready": Out(1), "frame": Out(FRAME_BITS), "busy": Out(1), "hold": In(1),

@@ -17,13 +17,30 @@ lies outside the image by the position of its centre.
 from amaranth.hdl import Elaboratable, Module, Signal
 from amaranth.lib import data, stream
 
+from .config import SUPPORT_MAGNITUDE_SHIFT
+from .tables import GRADIENT_BITS
+
 __all__ = [
-    "EDGE_LAYOUT", "input_layout", "output_layout", "raster_signature", "check_size",
+    "EDGE_LAYOUT", "MAGNITUDE_BITS", "segment_layout", "input_layout", "output_layout",
+    "raster_signature", "check_size",
     "RasterTracker",
 ]
 
 #: One pixel's edge bits, one per polarity (§4.2: positive and negative edges are kept apart).
 EDGE_LAYOUT = data.StructLayout({"pos": 1, "neg": 1})
+
+#: Bits of the gradient magnitude the support rule reads, ``|g| >> SUPPORT_MAGNITUDE_SHIFT``
+#: (the PROM's signed 7-bit values saturate at ±63: ``|g|`` has 6 bits).
+MAGNITUDE_BITS = GRADIENT_BITS - 1 - SUPPORT_MAGNITUDE_SHIFT
+
+
+def segment_layout(config):
+    """One pixel's segment bits as the feature extractor sends them to the matcher:
+    :data:`EDGE_LAYOUT`, and with the ``support`` pixel rule (docs/model.md §2.2) the pixel's
+    gradient magnitude beside them, ``|g| >> SUPPORT_MAGNITUDE_SHIFT`` (:data:`MAGNITUDE_BITS`)."""
+    if config.pixel_rule != "support":
+        return EDGE_LAYOUT
+    return data.StructLayout({"pos": 1, "neg": 1, "magnitude": MAGNITUDE_BITS})
 
 
 def input_layout(shape):

@@ -4,8 +4,9 @@ The paper's :class:`~trinocular.hdl.matcher.Matcher` stores whole frames and mat
 group by row group, a few disparities a cycle. This unit matches the three segment streams as
 they arrive: a window of the left row (the centre pixel's future) and of the right row (its
 past) slides with the stream, so every ``hit_s`` is a fixed three-input AND of wires, and ``D``
-and ``M`` come out of a pipelined tree over the hit vector. The rule is the model's
-(:func:`trinocular.sim.model.match`); only the schedule differs.
+and ``M`` come out of a pipelined tree over the hit vector (:mod:`.pixel_rule`). The rule is
+the model's (:func:`trinocular.sim.model.match`, or with the ``support`` pixel rule
+:func:`~trinocular.sim.model.match_support`); only the schedule differs.
 """
 
 from types import SimpleNamespace
@@ -17,23 +18,28 @@ from amaranth.lib.wiring import Out
 from .admission import gather_starts
 from .config import require_config
 from .matcher import FRAME_BITS, matcher_members
+from .pixel_rule import SUPPORT_STAGES, found, hit_leaves, support_leaves, tree, tree_stages
 from .post_filter import max_cycles_to_done, readout_cycles
-from .raster import EDGE_LAYOUT
+from .raster import EDGE_LAYOUT, segment_layout
 
-__all__ = ["StreamingMatcher", "ENTRY_LAYOUT", "TAKE_CYCLES", "step_offsets", "alignment_depth",
-           "tree_stages", "map_cycles", "window_delay", "pipeline_latency"]
+__all__ = ["StreamingMatcher", "ENTRY_LAYOUT", "entry_layout", "TAKE_CYCLES", "step_offsets",
+           "alignment_depth", "tree_stages", "map_cycles", "window_delay", "pipeline_latency"]
 
 #: The cameras, in the order of their ports.
 CAMERAS = ("left", "center", "right")
-
-#: Levels of the first-hit / multi tree between two of its registers.
-LEVELS_PER_STAGE = 2
 
 #: One entry of a camera's alignment FIFO: a pixel (``first`` on its frame's first) or an
 #: ``end`` marker (the rest of that camera's frame will not come), the number of its frame
 #: (``tag``) and ``spoilt`` (stray pixels came within the frame before this entry).
 ENTRY_LAYOUT = data.StructLayout({"data": EDGE_LAYOUT, "first": 1, "end": 1, "spoilt": 1,
                                   "tag": FRAME_BITS})
+
+
+def entry_layout(config):
+    """:data:`ENTRY_LAYOUT` with ``config``'s :func:`~trinocular.hdl.raster.segment_layout`
+    (the magnitude beside the segment bits with the ``support`` pixel rule)."""
+    return data.StructLayout({**dict(ENTRY_LAYOUT.members), "data": segment_layout(config)})
+
 
 #: Low bits of a frame's number by which the join looks up whether the frame is complete.
 COMPLETE_BITS = 3
@@ -87,15 +93,10 @@ def window_delay(config):
 
 def pipeline_latency(config):
     """:attr:`StreamingMatcher.latency` of ``config``: the taken register, the chains, the hit
-    register, :func:`tree_stages` and the output register."""
-    return 4 + tree_stages(config)
-
-
-def tree_stages(config):
-    """Registers of the first-hit / multi tree over the ``disparities`` hit bits: one every
-    :data:`LEVELS_PER_STAGE` of its ``⌈log2(disparities)⌉`` levels, and one after the last."""
-    levels = (config.disparities - 1).bit_length()
-    return -(-levels // LEVELS_PER_STAGE)
+    register, with the ``support`` pixel rule its :data:`SUPPORT_STAGES` (votes, running
+    supports), :func:`tree_stages` and the output register."""
+    support = SUPPORT_STAGES if config.pixel_rule == "support" else 0
+    return 4 + support + tree_stages(config)
 
 
 class StreamingMatcher(wiring.Component):
@@ -120,7 +121,10 @@ class StreamingMatcher(wiring.Component):
     chains; thermometer masks of the centre's column keep ``x − a`` and ``x + b`` in the row,
     so a window that reaches into the next row or frame never hits. The hit vector is
     registered, then reduced by a tree of :func:`tree_stages` registered stages to
-    ``(D, V, M)``, then registered on ``o``.
+    ``(D, V, M)``, then registered on ``o``. With ``pixel_rule = "support"`` the segments carry
+    each pixel's gradient magnitude, :data:`~trinocular.hdl.pixel_rule.SUPPORT_STAGES` more
+    registers compute every step's vote and running support, and the tree keeps the step of
+    the best support (docs/model.md §2.2, :func:`~trinocular.hdl.pixel_rule.support_leaves`).
 
     **Frames.** Frame starts are gathered over the cameras as the paper matcher's
     :class:`~trinocular.hdl.admission.FrameAdmission` does (a frame starts with the first
@@ -161,7 +165,7 @@ class StreamingMatcher(wiring.Component):
     Parameters
     ----------
     config : StereoConfig
-        Size, ``max_disparity``, ``half_disparities``, ``max_camera_skew``.
+        Size, ``max_disparity``, ``half_disparities``, ``pixel_rule``, ``max_camera_skew``.
 
     Members
     -------
@@ -203,6 +207,7 @@ class StreamingMatcher(wiring.Component):
 
     def __init__(self, config):
         self._config = require_config(config)
+        self._entry = entry_layout(config)
         super().__init__({**matcher_members(config), "overflow": Out(1)})
 
     @property
@@ -245,7 +250,8 @@ class StreamingMatcher(wiring.Component):
         # The position the join takes waits in a register (the FIFOs' block RAM outputs are
         # slow), with its frame's first and last flags.
         held = Signal()                       # the register holds a taken position
-        edges = {camera: Signal(2, name=f"{camera}_taken") for camera in CAMERAS}
+        edges = {camera: Signal(segment_layout(config), name=f"{camera}_taken")
+                 for camera in CAMERAS}
         held_first = Signal()
         held_last = Signal()
         with m.If(en):
@@ -270,7 +276,7 @@ class StreamingMatcher(wiring.Component):
 
         # --- the register chains: age k holds the position taken k advances ago ---
         def chain(name, value, length):
-            ages = [Signal(len(value), name=f"{name}_{k}") for k in range(length)]
+            ages = [Signal.like(value, name=f"{name}_{k}") for k in range(length)]
             with m.If(advance):
                 m.d.sync += ages[0].eq(value)
                 m.d.sync += [ages[k].eq(ages[k - 1]) for k in range(1, length)]
@@ -299,60 +305,41 @@ class StreamingMatcher(wiring.Component):
                              high.eq(Mux(shrink, high >> 1, high))]
 
         # --- the AND3 gates: every step, both polarities, in one cycle (§4.3) ---
-        widened = (center[delay] |
-                   Mux(column != 0, center[delay + 1], 0) |
-                   Mux(column != config.width - 1, center[delay - 1], 0))
-        hits = Signal(config.disparities)
-        m.d.comb += hits.eq(Cat(*(
-            (right[delay + a] & widened & left[delay - b]).any() & low[a] & high[b]
-            for a, b in steps)))
+        def bits(tap):
+            return Cat(tap.pos, tap.neg)
+        beside = (Mux(column != 0, bits(center[delay + 1]), 0),      # C(x − 1), in the row
+                  Mux(column != config.width - 1, bits(center[delay - 1]), 0))   # C(x + 1)
+        widened = bits(center[delay]) | beside[0] | beside[1]
+        # Per step, the polarities that hit (two bits), masked to the row.
+        pairs = [bits(right[delay + a]) & widened & bits(left[delay - b]) &
+                 (low[a] & high[b]).replicate(2) for a, b in steps]
 
         # The position at age `delay` is fresh when the last advance brought it there.
         fresh = Signal()
         with m.If(en):
             m.d.sync += fresh.eq(advance & real[delay - 1])
 
-        # --- registered hits, then the first-hit / multi tree (§4.3: the nearest wins) ---
-        node = data.StructLayout({"any": 1, "multi": 1, "step": range(config.disparities)})
-        stage_valid = Signal()
-        pipeline_valid = [stage_valid]
-        stage_first = Signal()
-        level = [Signal(node, name=f"hit_{s}") for s in range(config.disparities)]
-        with m.If(en):
-            m.d.sync += [stage_valid.eq(fresh), stage_first.eq(first[delay])]
-            for s, leaf in enumerate(level):
-                m.d.sync += [leaf.any.eq(hits[s]), leaf.multi.eq(0), leaf.step.eq(s)]
-        depth = 0
-        while len(level) > 1:
-            pairs = []
-            for k in range(0, len(level), 2):
-                if k + 1 == len(level):
-                    pairs.append(level[k])
-                    continue
-                near, far = level[k + 1], level[k]        # the larger step is nearer
-                joined = Signal(node, name=f"node_{depth}_{k // 2}")
-                m.d.comb += [joined.any.eq(near.any | far.any),
-                             joined.multi.eq(near.multi | far.multi | (near.any & far.any)),
-                             joined.step.eq(Mux(near.any, near.step, far.step))]
-                pairs.append(joined)
-            level = pairs
-            depth += 1
-            if depth % LEVELS_PER_STAGE == 0 or len(level) == 1:
-                registered = [Signal(node, name=f"stage_{depth}_{k}") for k in range(len(level))]
-                valid = Signal(name=f"stage_{depth}_valid")
-                starts = Signal(name=f"stage_{depth}_first")
-                with m.If(en):
-                    m.d.sync += [r.eq(v) for r, v in zip(registered, level)]
-                    m.d.sync += [valid.eq(stage_valid), starts.eq(stage_first)]
-                level, stage_valid, stage_first = registered, valid, starts
-                pipeline_valid.append(valid)
+        # --- registered hits, then the tree (§4.3: the nearest wins; or the best support) ---
+        if config.pixel_rule == "support":
+            leaves, stage_valid, stage_first, pipeline_valid = support_leaves(
+                config, m, en, pairs, fresh, first[delay], column == 0,
+                [(right[delay + a].magnitude, left[delay - b].magnitude) for a, b in steps],
+                [(center[delay + 1], column != 0), (center[delay], 1),
+                 (center[delay - 1], column != config.width - 1)])
+        else:
+            leaves, stage_valid, stage_first = hit_leaves(config, m, en, pairs, fresh,
+                                                           first[delay])
+            pipeline_valid = [stage_valid]
+        result, stage_valid, stage_first, stages = tree(config, m, en, leaves, stage_valid,
+                                                         stage_first)
+        pipeline_valid += stages
+        match = found(config, result)
 
         # --- the output register ---
-        result = level[0]
         with m.If(en):
             m.d.sync += [out_valid.eq(stage_valid),
                          self.o.payload.disparity.eq(result.step),
-                         self.o.payload.match.eq(result.any),
+                         self.o.payload.match.eq(match),
                          self.o.payload.multi.eq(result.multi),
                          self.o.payload.first.eq(stage_first)]
         m.d.comb += self.o.valid.eq(out_valid)
@@ -416,7 +403,7 @@ class StreamingMatcher(wiring.Component):
         skip = Mux(starts.opens, skip_next, skipping)    # this cycle's `first`s are skipped
         queues, lost = {}, []
         for k, (camera, port) in enumerate(zip(CAMERAS, ports)):
-            queue = fifo.SyncFIFOBuffered(width=ENTRY_LAYOUT.size, depth=alignment_depth(config))
+            queue = fifo.SyncFIFOBuffered(width=self._entry.size, depth=alignment_depth(config))
             m.submodules[f"{camera}_fifo"] = queue
             queues[camera] = queue
             count = Signal(range(pixels + 1), init=pixels, name=f"{camera}_count")
@@ -425,8 +412,8 @@ class StreamingMatcher(wiring.Component):
             spoilt = Signal(name=f"{camera}_spoilt")          # stray pixels came within it
             end_due = Signal(name=f"{camera}_end_due")        # an end marker is to be written
             receiving = Signal(name=f"{camera}_receiving")    # its frame is under way
-            pixel = Signal(ENTRY_LAYOUT, name=f"{camera}_pixel")
-            marker = Signal(ENTRY_LAYOUT, name=f"{camera}_marker")
+            pixel = Signal(self._entry, name=f"{camera}_pixel")
+            marker = Signal(self._entry, name=f"{camera}_marker")
             first = port.valid & port.payload.first
             write_pixel = Signal(name=f"{camera}_write")
             m.d.comb += [
@@ -475,7 +462,7 @@ class StreamingMatcher(wiring.Component):
         config = self._config
         pixels = config.width * config.height
         depth = alignment_depth(config)
-        buffers = {c: _head_buffer(m, q, c) for c, q in queues.items()}
+        buffers = {c: _head_buffer(m, q, c, self._entry) for c, q in queues.items()}
         heads = {c: buffer.head for c, buffer in buffers.items()}
         rdy = {c: buffer.valid for c, buffer in buffers.items()}
 
@@ -550,13 +537,13 @@ class StreamingMatcher(wiring.Component):
                                empty=~Cat(*rdy.values()).any())
 
 
-def _head_buffer(m, queue, name):
+def _head_buffer(m, queue, name, layout):
     """Two entries after a FIFO, so that the join reads registers (not the block RAM's slow
     output, which goes into a register with nothing in between) and the FIFO's read enable
     comes from a register. Returns a namespace: ``head`` and ``valid`` (the oldest entry),
     ``pop`` (to drive: the join takes it)."""
     count = Signal(range(3), name=f"{name}_buffered")
-    slots = [Signal(ENTRY_LAYOUT, name=f"{name}_slot_{k}") for k in range(2)]
+    slots = [Signal(layout, name=f"{name}_slot_{k}") for k in range(2)]
     written = Signal(name=f"{name}_written")     # the slot the next entry goes to
     read = Signal(name=f"{name}_read")           # the slot of the head
     pop = Signal(name=f"{name}_pop")
@@ -570,6 +557,6 @@ def _head_buffer(m, queue, name):
     with m.If(pop):
         m.d.sync += read.eq(~read)
     m.d.sync += count.eq(count + incoming - pop)
-    head = Signal(ENTRY_LAYOUT, name=f"{name}_head")
+    head = Signal(layout, name=f"{name}_head")
     m.d.comb += head.eq(Mux(read, slots[1], slots[0]))
     return SimpleNamespace(head=head, valid=count != 0, pop=pop)

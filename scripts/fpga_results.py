@@ -21,7 +21,11 @@ Runs, each through `trinocular.sim.flows.synth` exactly as `trinocular synth` do
   the streaming matcher (``--matcher streaming``) at 256 x 256, 640 x 480 and 1280 x 720
   (Dmax 255), each placed with seeds 1, 2 and 3 (Fmax the lowest);
   ``asic_streaming_matcher``: the streaming matcher alone as gates (the paper's configuration,
-  beside ``asic_matcher``).
+  beside ``asic_matcher``);
+* ``support_45k``, ``asic_support_matcher``: the same 256 x 256 with the support pixel rule
+  (``--pixel-rule support``, docs/model.md §2.2) on ECP5-45k (it needs 128 % of the 25k's
+  logic cells), seeds 1, 2, 3, and the streaming
+  matcher with it alone as gates (the paper's configuration, beside ``asic_streaming_matcher``).
 
 About fifty minutes on this machine; progress on stderr.
 """
@@ -44,6 +48,7 @@ ROBUST = StereoConfig.preset("robust")
 STREAMING = ROBUST.replace(matcher="streaming")
 STREAMING_640 = STREAMING.replace(width=640, height=480)
 STREAMING_720 = STREAMING.replace(width=1280, height=720, max_disparity=255)
+SUPPORT = STREAMING.replace(pixel_rule="support")
 #: Placement seeds of the streaming runs.
 SEEDS = (1, 2, 3)
 
@@ -62,7 +67,14 @@ RUNS = {
     "streaming_1280x720_85k": lambda: synthesize(STREAMING_720, device="ecp5-85k", seeds=SEEDS),
     "asic_streaming_matcher": lambda: synthesize_asic(PAPER.replace(matcher="streaming"),
                                                       unit="streaming_matcher"),
+    "support_45k": lambda: synthesize(SUPPORT, device="ecp5-45k", seeds=SEEDS),
+    "asic_support_matcher": lambda: synthesize_asic(
+        PAPER.replace(matcher="streaming", pixel_rule="support"), unit="streaming_matcher"),
 }
+
+#: The streaming runs in the table, in order (the targets below, and the support rule's).
+STREAMING_RUNS = ("streaming_25k", "streaming_640x480_25k", "streaming_1280x720_85k",
+                  "support_45k")
 
 #: The streaming runs' targets: (run, what, MHz at every seed, frames/s, most block RAMs).
 STREAMING_TARGETS = [
@@ -79,7 +91,8 @@ def _streaming_row(name, r):
     c = r["config"]
     seeds = ", ".join(f"{f:.1f}" for f in r["fmax_by_seed"].values())
     latency = r["cycles_per_frame"] - c["width"] * c["height"]
-    return (f"| {name} | {c['width']}×{c['height']}, Dmax {c['max_disparity']} | "
+    rule = ", support rule" if c.get("pixel_rule") == "support" else ""
+    return (f"| {name} | {c['width']}×{c['height']}, Dmax {c['max_disparity']}{rule} | "
             f"{r['device']} | **{r['fmax_mhz']:.1f}** ({seeds}) | {r['lut4']} | "
             f"{r['flip_flops']} | {r['utilisation']['DP16KD']['used']} of "
             f"{r['utilisation']['DP16KD']['available']} | {r['frame_period_cycles']} | "
@@ -87,7 +100,7 @@ def _streaming_row(name, r):
 
 
 def _streaming_report(results):
-    names = [name for name, *_ in STREAMING_TARGETS if name in results]
+    names = [name for name in STREAMING_RUNS if name in results]
     if not names:
         return []
     lines = [
@@ -99,7 +112,11 @@ def _streaming_report(results):
         f"{', '.join(map(str, SEEDS))} (`trinocular synth --seed 1 2 3`); Fmax is the lowest, "
         "the seeds' own in brackets. Cycles/frame: the frame period (W·H and the post "
         "filter's busy cycles); latency: cycles from a frame's last camera pixel to its last "
-        "result.",
+        "result. support_45k: the same with the support pixel rule (`--pixel-rule support`, "
+        "docs/model.md §2.2: each camera's gradient magnitude beside its segments, every "
+        "step's vote and running support, a tree that keeps the best supported step), on "
+        "the ECP5-45k: on the 25k nextpnr finds no placement (31 165 logic cells of 24 288, "
+        "128 %).",
         "",
         "| run | configuration | device | Fmax MHz (seeds) | LUT4 | FF | DP16KD | cycles/frame | "
         "frames/s | latency | LUT mapper |",
@@ -199,14 +216,15 @@ def write_report(results, out):
             "P = 8).",
         ]
     lines += _streaming_report(results)
-    for name in ("asic_matcher", "asic_streaming_matcher", "asic_core"):
+    for name in ("asic_matcher", "asic_streaming_matcher", "asic_support_matcher", "asic_core"):
         if name not in results:
             continue
         a = results[name]
+        rule = ", support rule" if a["config"].get("pixel_rule") == "support" else ""
         lines += [
             "",
             f"## ASIC: {a['unit']} ({a['config']['width']}×{a['config']['height']}, Dmax "
-            f"{a['config']['max_disparity']}, P = {a['config']['parallel_disparities']})",
+            f"{a['config']['max_disparity']}, P = {a['config']['parallel_disparities']}{rule})",
             "",
             f"**{a['nand2_equivalents']} NAND2 equivalents** ({a['transistors']} transistors by "
             f"Yosys's CMOS estimate, 4 a NAND2), of which {a['flip_flops']} D flip-flops; "

@@ -17,6 +17,7 @@ object, not a phantom).
     python scripts/sweep_geometry.py [--seeds N] [--step M] [--heights none,0.5]
                                      [--tolerances 0.2,0.3,0.4,0.5] [--near 0.3,0.6,0.9,1.2]
                                      [--pixels 1,3,5] [--thresholds 20] [--preset half|paper]
+                                     [--pixel-rule largest|support]
 """
 
 import argparse
@@ -26,7 +27,7 @@ import os
 import sys
 from concurrent.futures import ProcessPoolExecutor
 
-from trinocular.hdl.config import PRESETS, StereoConfig
+from trinocular.hdl.config import PIXEL_RULES, PRESETS, StereoConfig
 from trinocular.sim.analysis.cases import (
     SWEEP_ILLUMINATIONS,
     TUNING_SEEDS,
@@ -71,8 +72,13 @@ def main():
                         help="histogram_threshold candidates")
     parser.add_argument("--preset", choices=list(PRESETS), default="half",
                         help="the rule swept (default %(default)s)")
+    parser.add_argument("--pixel-rule", choices=PIXEL_RULES, default="largest",
+                        help="the per-pixel rule of the matching (support: docs/model.md §2.2, "
+                             "with the streaming matcher; default %(default)s)")
     args = parser.parse_args()
     base = StereoConfig.preset(args.preset)
+    if args.pixel_rule == "support":
+        base = base.replace(matcher="streaming", pixel_rule="support")
     heights, tolerances = _numbers(args.heights), _numbers(args.tolerances)
     nears = _numbers(args.near)
     pixels = [int(p) for p in args.pixels.split(",")]
@@ -109,7 +115,8 @@ def main():
                     cell[0] += case.within(key)
                     cell[1] += 1
     print(file=sys.stderr)
-    print(f"{len(specs)} scenes, the {args.preset} preset, {args.seeds} tuning seeds, light "
+    print(f"{len(specs)} scenes, the {args.preset} preset, pixel rule {args.pixel_rule}, "
+          f"{args.seeds} tuning seeds, light "
           f"{' and '.join(f'{i:g}' for i in SWEEP_ILLUMINATIONS)}; lead vehicles within ±1 px / "
           "scenes, phantoms / vehicle-free scenes, by clutter:")
     print(f"{'height':>7} {'tol':>5} {'near':>5} {'px':>3} {'T':>4} " +

@@ -13,7 +13,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..hdl.config import StereoConfig
+from ..hdl.config import (
+    SUPPORT_DECAY_SHIFT,
+    SUPPORT_MAGNITUDE_SHIFT,
+    SUPPORT_MARGIN,
+    SUPPORT_VOTE_CAP,
+    StereoConfig,
+)
 from ..hdl.tables import (
     SUPPORT_MAX,
     distance_table,
@@ -26,7 +32,8 @@ from ..hdl.tables import (
 
 __all__ = [
     "column_sums", "gradient", "thin", "segment_filter", "features", "widen", "match",
-    "match_support", "SUPPORT_VOTE_CAP", "SUPPORT_DECAY_SHIFT", "SUPPORT_MARGIN",
+    "match_support", "SUPPORT_MAGNITUDE_SHIFT", "SUPPORT_VOTE_CAP", "SUPPORT_DECAY_SHIFT",
+    "SUPPORT_MARGIN",
     "histogram", "histogram_support", "standing", "window_histogram", "nearest_peak",
     "post_filter", "PeakResult", "ModelResult",
     "stereo",
@@ -208,12 +215,6 @@ def match(right, center, left, config):
 
 # --- beyond the paper: a per-pixel rule with support (docs/model.md §2.2) -----------------------
 
-#: The support rule's constants (docs/model.md §2.2): a vote's cap, the decay of a step's
-#: running support (a shift), and the margin the winner needs over the runner-up.
-SUPPORT_VOTE_CAP = 17
-SUPPORT_DECAY_SHIFT = 4
-SUPPORT_MARGIN = 1
-
 
 def _shifted(a, offset, fill):
     """``out[:, x] = a[:, x + offset]``, ``fill`` where that is outside the row."""
@@ -231,22 +232,24 @@ def match_support(right, center, left, config):
     three edges agree best in gradient magnitude along the row wins, instead of the largest.
 
     ``right``, ``center`` and ``left`` are :func:`features` dictionaries (``gradient``,
-    ``segments_pos``, ``segments_neg``). For every step ``s`` with offsets ``(a, b)``
-    (:func:`side_offsets`) and polarity ``p`` that hits (:func:`match`'s AND)::
+    ``segments_pos``, ``segments_neg``). With ``m = |g| >> S`` (a camera's gradient magnitude in
+    4 bits), for every step ``s`` with offsets ``(a, b)`` (:func:`side_offsets`) and polarity
+    ``p`` that hits (:func:`match`'s AND)::
 
-        spread_p,s(y, x) = max − min of |g_R(y, x−a)|, Cmag_p(y, x), |g_L(y, x+b)|
-        Cmag_p(y, x)     = max of |g_C(y, x+o)|, o ∈ {−1, 0, 1}, where C_p(y, x+o)
+        spread_p,s(y, x) = max − min of m_R(y, x−a), Cmag_p(y, x), m_L(y, x+b)
+        Cmag_p(y, x)     = max of m_C(y, x+o), o ∈ {−1, 0, 1}, where C_p(y, x+o)
         w_s(y, x)        = max(0, CAP − min over the hitting p of spread_p,s)   (0: no hit)
         A_s(y, x)        = A_s(y, x−1) − (A_s(y, x−1) >> K) + w_s(y, x),   A_s(y, −1) = 0
 
     ``D(y, x)`` is the step with the largest ``A_s`` among those that hit, kept only if it
     leads the best of the others (0 if none) by ``MARGIN``, else :data:`NO_MATCH` (so two steps
-    that tie give no match). ``M`` is :func:`match`'s (more than one step hit). ``CAP``, ``K`` and
-    ``MARGIN`` are :data:`SUPPORT_VOTE_CAP`, :data:`SUPPORT_DECAY_SHIFT` and
-    :data:`SUPPORT_MARGIN`: ``A_s`` stays below ``CAP · 2^K`` (9 bits).
+    that tie give no match). ``M`` is :func:`match`'s (more than one step hit). ``S``, ``CAP``,
+    ``K`` and ``MARGIN`` are :data:`SUPPORT_MAGNITUDE_SHIFT`, :data:`SUPPORT_VOTE_CAP`,
+    :data:`SUPPORT_DECAY_SHIFT` and :data:`SUPPORT_MARGIN` (2, 5, 3, 1): ``A_s`` stays below
+    ``CAP · 2^K`` (6 bits).
     """
     keys = ("segments_pos", "segments_neg")
-    mag = {name: np.abs(f["gradient"].astype(np.int32))
+    mag = {name: np.abs(f["gradient"].astype(np.int32)) >> SUPPORT_MAGNITUDE_SHIFT
            for name, f in (("right", right), ("center", center), ("left", left))}
     h, w = mag["center"].shape
     wide = [widen(center[key]) for key in keys]
@@ -464,14 +467,21 @@ def post_filter(disparity, config, support=None):
     return hist, windowed, nearest_peak(hist, windowed, config, upright)
 
 
-def stereo(config, segments):
-    """Matching and post filtering (§4.3, §4.1) of the three cameras' segment maps.
+def stereo(config, features):
+    """Matching and post filtering (§4.3, §4.1) of the three cameras' features.
 
-    ``segments`` is ``{"left" | "center" | "right": (positive, negative)}``. Returns
-    ``(maps, peak)``: ``maps`` holds ``disparity``, ``multi``, ``histogram`` and
+    ``features`` is ``{"left" | "center" | "right": features dict}`` (:func:`features`: the
+    segment maps, and the gradient the ``support`` pixel rule reads). The pixel rule is
+    ``config.pixel_rule``'s: :func:`match` (the paper's, largest step) or :func:`match_support`.
+    Returns ``(maps, peak)``: ``maps`` holds ``disparity``, ``multi``, ``histogram`` and
     ``windowed_histogram``; ``peak`` is the :class:`PeakResult`.
     """
-    disparity, multi = match(segments["right"], segments["center"], segments["left"], config)
+    if config.pixel_rule == "support":
+        disparity, multi = match_support(features["right"], features["center"],
+                                         features["left"], config)
+    else:
+        disparity, multi = match(*((features[c]["segments_pos"], features[c]["segments_neg"])
+                                   for c in ("right", "center", "left")), config)
     support = {}
     hist, windowed, peak = post_filter(disparity, config, support)
     maps = {"disparity": disparity, "multi": multi, "histogram": hist,
@@ -491,16 +501,15 @@ def run_model(config, left, center, right, table=None):
     if table is None:
         table = gradient_table(config)
     maps = {}
-    segments = {}
+    found = {}
     for name, image in zip(CAMERAS, (left, center, right)):
-        f = features(image, config, table)
+        f = found[name] = features(image, config, table)
         for key, value in f.items():
             if key == "gradient":
                 maps[f"gradient_{name}"] = value
             else:
                 stage, polarity = key.split("_")
                 maps[f"{stage}_{name}_{polarity}"] = value
-        segments[name] = (f["segments_pos"], f["segments_neg"])
-    tail, peak = stereo(config, segments)
+    tail, peak = stereo(config, found)
     maps.update(tail)
     return ModelResult(config, maps, peak)

@@ -10,7 +10,7 @@ import argparse
 from dataclasses import fields
 from pathlib import Path
 
-from ..hdl.config import DEFAULT_PRESET, MATCHERS, PRESETS, StereoConfig
+from ..hdl.config import DEFAULT_PRESET, MATCHERS, PIXEL_RULES, PRESETS, StereoConfig
 from . import backends
 from .result import InputError
 
@@ -33,6 +33,9 @@ FIELD_HELP = {
     "matcher": "paper (frame stores, row groups: the paper's schedule) or streaming (every "
                "disparity each cycle as the pixels arrive, no frame stores; experimental: "
                "below 100 MHz in the core, docs/gateware.md)",
+    "pixel_rule": "which step that hits a pixel gives its disparity: largest (the paper's, "
+                  "the nearest) or support (the best agreement of the edges' gradient "
+                  "magnitudes along the row; needs --matcher streaming)",
     "max_camera_skew": "most cycles between the cameras' frame starts (0-65535)",
     "gradient_threshold": "thinning threshold T on the 7-bit gradient magnitude (0-62)",
     "dark_level": "7-bit column-sum level below which Sobel replaces Sobel-Ratio",
@@ -123,7 +126,9 @@ def add_config_flags(parser):
     for f in fields(StereoConfig):
         default = getattr(defaults, f.name)
         if f.type is str:
-            group.add_argument(f"--{f.name}", dest=f"config_{f.name}", choices=MATCHERS,
+            choices = {"matcher": MATCHERS, "pixel_rule": PIXEL_RULES}[f.name]
+            group.add_argument(f"--{f.name.replace('_', '-')}", dest=f"config_{f.name}",
+                               choices=choices,
                                default=argparse.SUPPRESS,
                                help=f"{FIELD_HELP[f.name]} (default {default})")
             continue

@@ -128,6 +128,12 @@ def assert_same_as_model(maps, images, config=SMALL):
                 for k, polarity in enumerate(("pos", "neg")):
                     np.testing.assert_array_equal(got[stage][k], ref[f"{stage}_{polarity}"],
                                                   err_msg=f"{where} {stage} {polarity}")
+            # With the support rule the segments carry |g| >> S (docs/model.md §2.2).
+            assert ("magnitude" in got) == (config.pixel_rule == "support"), where
+            if "magnitude" in got:
+                np.testing.assert_array_equal(
+                    got["magnitude"], np.abs(ref["gradient"]) >> model.SUPPORT_MAGNITUDE_SHIFT,
+                    err_msg=f"{where} magnitude")
             for stage, firsts in got["firsts"].items():
                 assert firsts[0] == 1 and sum(firsts) == 1, f"{where} {stage}: first flags"
 

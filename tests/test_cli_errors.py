@@ -78,6 +78,8 @@ def command(name, triplet, work, *extra):
     (["--roi", "1,2,3"], ["argument --roi: expected X0,Y0,X1,Y1"]),
     (["--overlap-frames", "maybe"], ["argument --overlap-frames: not yes or no: 'maybe'"]),
     (["--matcher", "fast"], ["argument --matcher: invalid choice: 'fast'"]),
+    (["--pixel-rule", "best"], ["argument --pixel-rule: invalid choice: 'best'"]),
+    (["--pixel-rule", "support"], ["pixel_rule 'support' needs matcher 'streaming'"]),
     (["--half-disparities", "maybe"], ["argument --half-disparities: not yes or no: 'maybe'"]),
     (["--preset", "fast"], ["argument --preset: invalid choice: 'fast'"]),
     (["--min-object-height-m", "-0.5"], ["min_object_height_m must be a positive number"]),

@@ -29,6 +29,17 @@ def test_random_gaps_and_two_frames_back_to_back(small_images):
     assert_same_as_model(maps, images)
 
 
+def test_segments_carry_the_magnitude_with_the_support_rule(small_images):
+    # The support rule's |g| >> S beside each pixel's segment bits, through gaps and two
+    # frames.
+    config = SMALL.replace(matcher="streaming", pixel_rule="support")
+    images = {camera: [small_images["tsukuba"][k], small_images["random"][k]]
+              for k, camera in enumerate(CAMERAS)}
+    maps, _ = run_feature_extractors(config, images, frames=2, gaps=0.3, seed=5)
+    assert_same_as_model(maps, images, config)
+    assert maps["center"][0]["magnitude"].max() > 5
+
+
 def test_another_size_and_rule():
     config = StereoConfig(width=20, height=10, max_disparity=4, lanes=5,
                           gradient_threshold=3, segment_min_pixels=3)

@@ -261,3 +261,88 @@ def test_the_frame_period_is_what_sustains_back_to_back_frames():
     for frame, triplet in zip(frames, triplets):
         assert not frame["fault"]
         assert_frame_equals_model(config, frame, triplet)
+
+
+# --- the support pixel rule (docs/model.md §2.2): StereoConfig.pixel_rule = "support" ---------
+
+def support_frame(config, rng, density, levels):
+    """Random segments with random magnitudes from ``levels`` (few levels: ties and margins),
+    as the matcher takes them: ``|g| >> SUPPORT_MAGNITUDE_SHIFT``."""
+    shape = (config.height, config.width)
+    return {camera: (rng.random(shape) < density, rng.random(shape) < density,
+                     rng.choice(levels, shape)) for camera in CAMERAS}
+
+
+def assert_support_maps_equal_the_model(config, frames, maps):
+    assert len(maps) == len(frames)
+    for n, (frame, (disparity, multi)) in enumerate(zip(frames, maps), 1):
+        features = {camera: {"segments_pos": pos, "segments_neg": neg,
+                             "gradient": magnitude << model.SUPPORT_MAGNITUDE_SHIFT}
+                    for camera, (pos, neg, magnitude) in frame.items()}
+        ref_d, ref_m = model.match_support(features["right"], features["center"],
+                                           features["left"], config)
+        np.testing.assert_array_equal(disparity, ref_d, err_msg=f"frame {n} D")
+        np.testing.assert_array_equal(multi, ref_m, err_msg=f"frame {n} M")
+
+
+SUPPORT_CONFIGS = [c.replace(matcher="streaming", pixel_rule="support") for c in (
+    SMALL, SMALL_PAPER, WIDE.replace(half_disparities=True),
+    SMALL_PAPER.replace(max_disparity=0, min_disparity=0),
+    SMALL_PAPER.replace(max_disparity=1, min_disparity=0))]
+
+
+@pytest.mark.parametrize("config", SUPPORT_CONFIGS,
+                         ids=["32x24-half", "32x24-paper", "64x32-half", "dmax0", "dmax1"])
+def test_the_support_rule_equals_the_model(config):
+    # Every D and M map: magnitudes from the whole range, and from three close levels, whose
+    # ties (no match) and one-step leads the margin decides.
+    rng = np.random.default_rng(config.width + config.max_step + 1)
+    frames = [support_frame(config, rng, 0.3, np.arange(16)),
+              support_frame(config, rng, 0.5, [3, 4, 5]),
+              support_frame(config, rng, 0.7, [0, 7, 15])]
+    maps, events = run_streaming_matcher(config, frames)
+    assert_support_maps_equal_the_model(config, frames, maps)
+    assert events["frames"] == [(1, False), (2, False), (3, False)]
+    if config.max_step > 1:
+        plain = [model.match(*((f[c][0], f[c][1]) for c in ("right", "center", "left")),
+                             config)[0] for f in frames]
+        # The rule matters: it differs from the largest step, and leaves pixels unmatched.
+        assert any((d != p).any() for (d, _), p in zip(maps, plain))
+        assert any(((d < 0) & (p >= 0)).any() for (d, _), p in zip(maps, plain))
+
+
+def test_the_support_rule_through_gaps_skew_and_back_pressure():
+    config = SUPPORT_CONFIGS[0]
+    rng = np.random.default_rng(3)
+    frames = [support_frame(config, rng, 0.4, np.arange(0, 16, 2)) for _ in range(3)]
+    maps, events = run_streaming_matcher(config, frames, gaps=0.3, stalls=0.3, seed=8,
+                                         offsets={"center": 11, "right": 25},
+                                         slot_cycles=2 * config.width * config.height)
+    assert_support_maps_equal_the_model(config, frames, maps)
+    assert events["frames"] == [(1, False), (2, False), (3, False)]
+
+
+SUPPORT = STREAMING.replace(pixel_rule="support")
+
+
+def test_the_core_with_the_support_rule_equals_the_model(small_images):
+    # Whole frames through the core: every feature map, D, M, the histogram and the geometry
+    # check's tables, and the result, equal to the model's with this rule; cameras without
+    # gaps, so that the map's cycles are the formula's (the unit's gaps and back-pressure:
+    # above).
+    triplets = [small_images[k] for k in ("tsukuba", "road")]
+    frames = run_core(SUPPORT, triplets, features=True, max_cycles=100_000)
+    assert [f["frame"] for f in frames] == [1, 2]
+    for frame, triplet in zip(frames, triplets):
+        assert not frame["fault"]
+        ref = assert_frame_equals_model(SUPPORT, frame, triplet)
+        assert (ref.maps["disparity"] >= 0).sum() > 20
+    assert frames[0]["map_cycles"] == StereoCore(SUPPORT).map_cycles_per_frame
+
+
+def test_the_support_rule_needs_the_streaming_matcher():
+    with pytest.raises(ValueError, match="pixel_rule 'support' needs matcher 'streaming'"):
+        SMALL.replace(pixel_rule="support")
+    with pytest.raises(ValueError, match="pixel_rule must be one of largest, support"):
+        STREAMING.replace(pixel_rule="best")
+    assert StreamingMatcher(SUPPORT).latency == StreamingMatcher(STREAMING).latency + 3

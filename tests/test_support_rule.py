@@ -5,17 +5,22 @@ import numpy as np
 import pytest
 
 from trinocular.hdl.config import StereoConfig
+from trinocular.hdl.pixel_rule import SUPPORT_BITS
+from trinocular.hdl.raster import MAGNITUDE_BITS
+from trinocular.hdl.tables import GRADIENT_MAX
 from trinocular.sim import model
 from trinocular.sim.analysis.cases import accuracy
 
 SMALL = StereoConfig.preset("half", width=24, height=8, max_disparity=5)
 CAP, K, MARGIN = model.SUPPORT_VOTE_CAP, model.SUPPORT_DECAY_SHIFT, model.SUPPORT_MARGIN
+#: A unit of the magnitudes the rule compares, ``|g| >> SUPPORT_MAGNITUDE_SHIFT``, in ``|g|``.
+Q = 1 << model.SUPPORT_MAGNITUDE_SHIFT
 
 
 def reference(right, center, left, config):
     """``match_support`` read pixel by pixel from its docstring."""
     h, w = center["gradient"].shape
-    mag = {name: np.abs(f["gradient"].astype(int)) for name, f in
+    mag = {name: np.abs(f["gradient"].astype(int)) // Q for name, f in
            (("right", right), ("center", center), ("left", left))}
     keys = ("segments_pos", "segments_neg")
     disparity = np.full((h, w), model.NO_MATCH, dtype=np.int16)
@@ -55,7 +60,7 @@ def random_features(rng, config, density=0.25):
     for camera in model.CAMERAS:
         pos = rng.random(shape) < density
         neg = ~pos & (rng.random(shape) < density)
-        g = rng.integers(-64, 64, shape).astype(np.int8)
+        g = rng.integers(-63, 64, shape).astype(np.int8)      # the PROM's words
         out[camera] = {"gradient": g, "segments_pos": pos, "segments_neg": neg}
     return out
 
@@ -92,8 +97,8 @@ PAPER_SMALL = SMALL.replace(half_disparities=False)
 
 
 def test_the_step_whose_edges_agree_wins_over_the_larger_one():
-    # Centre edge at 12 (magnitude 30). Right edges at 10 (30) and 8 (5); left at 14 (30) and
-    # 16 (5): d = 2 agrees in magnitude, d = 4 does not. The paper's rule takes d = 4.
+    # Centre edge at 12 (|g| 30). Right edges at 10 (30) and 8 (5); left at 14 (30) and 16
+    # (5): d = 2 agrees in magnitude, d = 4 does not. The paper's rule takes d = 4.
     center = edges_at(PAPER_SMALL, [12], [30])
     right = edges_at(PAPER_SMALL, [10, 8], [30, 5])
     left = edges_at(PAPER_SMALL, [14, 16], [30, 5])
@@ -105,16 +110,17 @@ def test_the_step_whose_edges_agree_wins_over_the_larger_one():
 
 def test_equal_support_is_no_match_and_a_lone_weak_step_too():
     # Two steps with the same magnitudes tie: no lead of MARGIN, no match. A single step whose
-    # spread is CAP or more gets no vote: A = 0 does not lead 0.
+    # spread is CAP or more (in |g| >> S) gets no vote: A = 0 does not lead 0.
     center = edges_at(PAPER_SMALL, [12], [30])
     right = edges_at(PAPER_SMALL, [10, 8], [30, 30])
     left = edges_at(PAPER_SMALL, [14, 16], [30, 30])
     d, _ = model.match_support(right, center, left, PAPER_SMALL)
     assert d[0, 12] == model.NO_MATCH
-    weak = edges_at(PAPER_SMALL, [10], [30 - CAP])
+    top = 30 // Q                                   # the centre's and the left's, 7
+    weak = edges_at(PAPER_SMALL, [10], [(top - CAP) * Q + Q - 1])
     d, _ = model.match_support(weak, center, edges_at(PAPER_SMALL, [14], [30]), PAPER_SMALL)
     assert d[0, 12] == model.NO_MATCH
-    strong = edges_at(PAPER_SMALL, [10], [30 - CAP + 1])
+    strong = edges_at(PAPER_SMALL, [10], [(top - CAP + 1) * Q])
     d, _ = model.match_support(strong, center, edges_at(PAPER_SMALL, [14], [30]), PAPER_SMALL)
     assert d[0, 12] == 2
 
@@ -134,8 +140,10 @@ def test_support_runs_along_the_row_and_decays():
     assert d[0, 12] == model.NO_MATCH
 
 
-def test_support_fits_nine_bits():
-    assert CAP * 2 ** K < 512
+def test_support_fits_its_bits():
+    # The streaming matcher's running supports (hdl/pixel_rule.py) and magnitudes.
+    assert CAP * 2 ** K < 1 << SUPPORT_BITS and SUPPORT_BITS == 6
+    assert (GRADIENT_MAX >> model.SUPPORT_MAGNITUDE_SHIFT) < 1 << MAGNITUDE_BITS
 
 
 def test_on_tsukuba_it_doubles_the_papers_figure_on_as_many_pixels(tsukuba):

@@ -283,6 +283,25 @@ def test_verilated_tracker_takes_long_gaps_as_the_amaranth_driver_does():
     assert [o for o, _ in got] == want
 
 
+@pytest.mark.parametrize("case", ["tsukuba", "clutter-15m"])
+def test_full_frame_of_the_support_rule_equals_the_model(case):
+    # The support pixel rule (docs/model.md §2.2) in the streaming matcher at 256 x 256 under
+    # Verilator: every map and the result equal to the model's, on the real images and on a
+    # cluttered road; and it is not the largest-step rule's map.
+    config = StereoConfig(matcher="streaming", pixel_rule="support")
+    if case == "tsukuba":
+        images = tsukuba_triplet(1)[:3]
+    else:
+        scene = render_scene(config, SceneSpec(lead_distance_m=15.0, seed=3, clutter="heavy"))
+        images = (scene.left, scene.center, scene.right)
+    reference = api.run(config, *images, backend="numpy")
+    result = api.run(config, *images, backend="verilator", gaps=0.1, stalls=0.1, seed=4)
+    assert_same_maps(result, reference)
+    largest = api.run(config.replace(pixel_rule="largest"), *images, backend="numpy")
+    assert (largest.maps["disparity"] != reference.maps["disparity"]).sum() > 500
+    assert result.matched_pixels > 1000
+
+
 def test_full_frame_of_the_streaming_matcher_equals_the_model():
     # The streaming matcher in the core at 256 x 256 under Verilator: every map (D, M, the
     # histogram, the feet and heads of the geometry check) equal to the model's and to what

@@ -22,7 +22,7 @@ from amaranth.lib import data
 from amaranth.sim import Simulator
 
 from ...hdl.core import CAMERAS
-from ...hdl.raster import EDGE_LAYOUT, input_layout
+from ...hdl.raster import EDGE_LAYOUT, input_layout, segment_layout
 from ...hdl.tables import GRADIENT_BITS
 
 __all__ = [
@@ -207,9 +207,12 @@ def raster(image, layout):
 
 
 def packed_edges(pair):
-    """A (positive, negative) pair of edge maps as the raster stream's 2-bit values."""
-    pos, neg = pair
-    return np.asarray(pos).astype(np.int64) | np.asarray(neg).astype(np.int64) << 1
+    """A (positive, negative) pair of edge maps as the raster stream's 2-bit values; a
+    (positive, negative, magnitude) triple as :func:`~trinocular.hdl.raster.segment_layout`'s
+    with the magnitude beside them (the ``support`` pixel rule)."""
+    pos, neg, *magnitude = pair
+    packed = np.asarray(pos).astype(np.int64) | np.asarray(neg).astype(np.int64) << 1
+    return packed | (np.asarray(magnitude[0]).astype(np.int64) << 2 if magnitude else 0)
 
 
 def decoder(layout):
@@ -278,12 +281,19 @@ def feature_frame(values_by_port, config):
 
     ``values_by_port`` maps a port of :data:`FEATURE_PORTS` to the raw payloads of that frame's
     pixels. Returns ``(maps, firsts)``: ``maps[stage]`` is the gradient (int8) or a
-    ``(pos, neg)`` pair of bool maps, ``firsts[stage]`` the ``first`` flag of every pixel.
+    ``(pos, neg)`` pair of bool maps, ``firsts[stage]`` the ``first`` flag of every pixel; with
+    the ``support`` pixel rule also ``maps["magnitude"]``, the ``|g|`` the segments carry.
     """
     maps, firsts = {}, {}
     for port, values in values_by_port.items():
         stage = FEATURE_PORTS[port]
-        shape = signed(GRADIENT_BITS) if port == "gradient" else EDGE_LAYOUT
-        maps[stage], firsts[stage] = _unpack(values, decoder(input_layout(shape)), config,
+        shape = {"gradient": signed(GRADIENT_BITS), "edges": EDGE_LAYOUT}.get(
+            port, segment_layout(config))
+        layout = input_layout(shape)
+        maps[stage], firsts[stage] = _unpack(values, decoder(layout), config,
                                              edge=port != "gradient")
+        if port == "o" and "magnitude" in shape.members:
+            read = field_reader(layout, "data")
+            maps["magnitude"] = (read(np.array(values, dtype=np.int64)) >>
+                                 shape["magnitude"].offset).reshape(config.height, config.width)
     return maps, firsts
