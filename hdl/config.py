@@ -120,8 +120,8 @@ class StereoConfig:
         object stands on the road) and as many at least this height above it (*head* pixels:
         it is upright). Phantoms of chance coincidences among repeated roadside structure lie
         in a few rows near the horizon, with at most a stray pixel on the road, and fail it.
-        Default 0.5 (the ``robust`` preset, the defaults); ``None`` disables the check (the
-        ``half`` and ``paper`` presets).
+        Default 0.5 (the ``geometry`` preset, the defaults, and ``robust``); ``None`` disables
+        the check (the ``half`` and ``paper`` presets).
     road_tolerance_m : float
         With the geometry check, how far above the road (the row ``cy + camera_height_m · d /
         B``, or the frame's last row when that lies below the frame) a foot pixel may lie,
@@ -345,23 +345,35 @@ SUPPORT_DECAY_SHIFT = 3
 SUPPORT_MARGIN = 1
 
 #: Named sets of fields over the defaults, each stating every field in which they differ.
-#: ``robust`` (the defaults, :data:`DEFAULT_PRESET`): the half preset with the geometry check of
-#: the peak (docs/model.md §3.1), its height, tolerances and standing pixels chosen on cluttered
-#: scenes of the tuning seeds (``scripts/sweep_geometry.py``); chosen by docs/results/
-#: evaluation.md on measuring seeds (cluttered roads: every lead vehicle and no phantom, against
-#: the half preset's 5 % and 93 phantoms in 100; clean roads 5–60 m: 100 % against 99.7 %).
+#: ``robust``: every rule beyond the paper the measurements support: the geometry preset with
+#: the support pixel rule (docs/model.md §2.2), so the streaming matcher; on Tsukuba it more
+#: than doubles the per-pixel figure (col2/3/4, Dmax 96: 0.645 within 1 px against 0.266 and
+#: the paper's 0.302); its logic needs an ECP5-45k (docs/results/fpga.md).
+#: ``geometry`` (the defaults, :data:`DEFAULT_PRESET`): the half preset with the geometry check
+#: of the peak (docs/model.md §3.1), its height, tolerances and standing pixels chosen on
+#: cluttered scenes of the tuning seeds (``scripts/sweep_geometry.py``), the paper's matcher
+#: and its largest-step rule. It is the default: it fits the paper's ECP5-25k above 100 MHz
+#: with the matcher the paper describes, and at the distance docs/results/evaluation.md finds
+#: it as good as robust on measuring seeds (cluttered roads: every lead vehicle and no phantom
+#: for both, against the half preset's 5 % and 93 phantoms in 100; clean roads 5–60 m: 100 %,
+#: robust 99.9 %); robust wins per pixel.
 #: ``half``: half-pixel disparities (docs/model.md §2.1) with the post-filter threshold chosen
 #: for them on the tuning seeds (``scripts/sweep_defaults.py --every-metre``: window ±1 step,
 #: threshold 20), no geometry check. ``paper``: the paper's rules, whole-pixel disparities,
 #: with the threshold chosen for them (12), no geometry check.
+_GEOMETRY = {"half_disparities": True, "histogram_threshold": 20, "min_object_height_m": 0.5,
+             "road_tolerance_m": 0.3, "near_tolerance_m": 0.9, "standing_pixels": 3}
+_PAPER_MATCHER = {"matcher": "paper", "pixel_rule": "largest"}
 PRESETS = {
-    "robust": {"half_disparities": True, "histogram_threshold": 20, "min_object_height_m": 0.5,
-               "road_tolerance_m": 0.3, "near_tolerance_m": 0.9, "standing_pixels": 3},
-    "half": {"half_disparities": True, "histogram_threshold": 20, "min_object_height_m": None},
-    "paper": {"half_disparities": False, "histogram_threshold": 12, "min_object_height_m": None},
+    "robust": {**_GEOMETRY, "matcher": "streaming", "pixel_rule": "support"},
+    "geometry": {**_GEOMETRY, **_PAPER_MATCHER},
+    "half": {"half_disparities": True, "histogram_threshold": 20, "min_object_height_m": None,
+             **_PAPER_MATCHER},
+    "paper": {"half_disparities": False, "histogram_threshold": 12, "min_object_height_m": None,
+              **_PAPER_MATCHER},
 }
 #: The preset ``StereoConfig()`` is, and the one commands take when ``--preset`` is not given.
-DEFAULT_PRESET = "robust"
+DEFAULT_PRESET = "geometry"
 
 
 def require_config(config):

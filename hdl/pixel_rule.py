@@ -65,9 +65,10 @@ def hit_leaves(config, m, en, pairs, fresh, first):
 def support_leaves(config, m, en, pairs, fresh, first, row_start, sides, centre):
     """The support rule's leaves (docs/model.md §2.2), in :data:`SUPPORT_STAGES` + 1
     registered stages: per step the polarities that hit with the larger and the smaller of
-    ``|g_R|``, ``|g_L|`` (``sides``), and ``Cmag_p`` of the centre (its neighbours, with
-    their masks to the row: ``centre``); the spread of each polarity; the vote; the
-    running support ``A_s``, restarted at a row's first pixel. Returns the leaves, the last
+    ``m_R``, ``m_L`` (``sides``: the magnitudes the segments carry, ``|g| >> S``), and
+    ``Cmag_p`` of the centre (its neighbours, with their masks to the row: ``centre``); the
+    spread of each polarity; the vote; the running support ``A_s``, restarted at a row's first
+    pixel. Returns the leaves, the last
     stage's valid and first flags and every stage's valid flag."""
     node = node_layout(config)
     steps = len(pairs)

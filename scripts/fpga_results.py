@@ -11,8 +11,8 @@ Runs, each through `trinocular.sim.flows.synth` exactly as `trinocular synth` do
 * ``paper_640x480_85k``: the paper's configuration at 640 x 480 on ECP5-85k;
 * ``half_25k``: the paper's configuration with half-pixel disparities (the ``half`` preset) on
   ECP5-25k;
-* ``robust_25k``: the ``robust`` preset (half pixels and the geometry check of the peak: the
-  defaults) on ECP5-25k;
+* ``geometry_25k``: the ``geometry`` preset (half pixels and the geometry check of the peak:
+  the defaults) on ECP5-25k;
 * ``asic_matcher``, ``asic_core``: NAND2 equivalents of the matcher alone and of the whole core
   (paper's configuration), memories listed apart;
 * ``tracker_25k``, ``asic_tracker``: the gap tracker after the core (``hdl/tracker.py``) on
@@ -23,8 +23,8 @@ Runs, each through `trinocular.sim.flows.synth` exactly as `trinocular synth` do
   ``asic_streaming_matcher``: the streaming matcher alone as gates (the paper's configuration,
   beside ``asic_matcher``);
 * ``support_45k``, ``asic_support_matcher``: the same 256 x 256 with the support pixel rule
-  (``--pixel-rule support``, docs/model.md §2.2) on ECP5-45k (it needs 128 % of the 25k's
-  logic cells), seeds 1, 2, 3, and the streaming
+  (``--pixel-rule support``, docs/model.md §2.2: the ``robust`` preset) on ECP5-45k (it needs
+  128 % of the 25k's logic cells), seeds 1, 2, 3, and the streaming
   matcher with it alone as gates (the paper's configuration, beside ``asic_streaming_matcher``).
 
 About fifty minutes on this machine; progress on stderr.
@@ -44,11 +44,11 @@ PAPER = StereoConfig.preset("paper")
 KEEP_UP = PAPER.replace(parallel_disparities=8, overlap_frames=True)
 LARGE = PAPER.replace(width=640, height=480)
 HALF = StereoConfig.preset("half")
-ROBUST = StereoConfig.preset("robust")
-STREAMING = ROBUST.replace(matcher="streaming")
+GEOMETRY = StereoConfig.preset("geometry")
+STREAMING = GEOMETRY.replace(matcher="streaming")
 STREAMING_640 = STREAMING.replace(width=640, height=480)
 STREAMING_720 = STREAMING.replace(width=1280, height=720, max_disparity=255)
-SUPPORT = STREAMING.replace(pixel_rule="support")
+SUPPORT = StereoConfig.preset("robust")          # STREAMING with the support rule
 #: Placement seeds of the streaming runs.
 SEEDS = (1, 2, 3)
 
@@ -57,7 +57,7 @@ RUNS = {
     "keep_up_85k": lambda: synthesize(KEEP_UP, device="ecp5-85k"),
     "paper_640x480_85k": lambda: synthesize(LARGE, device="ecp5-85k"),
     "half_25k": lambda: synthesize(HALF, device="ecp5-25k"),
-    "robust_25k": lambda: synthesize(ROBUST, device="ecp5-25k"),
+    "geometry_25k": lambda: synthesize(GEOMETRY, device="ecp5-25k"),
     "asic_matcher": lambda: synthesize_asic(PAPER, unit="matcher"),
     "asic_core": lambda: synthesize_asic(PAPER, unit="core"),
     "tracker_25k": lambda: synthesize(PAPER, device="ecp5-25k", unit="tracker"),
@@ -107,12 +107,13 @@ def _streaming_report(results):
         "",
         "## The streaming matcher",
         "",
-        "The defaults (the robust preset) with `--matcher streaming`: every disparity each cycle "
+        "The defaults (the geometry preset) with `--matcher streaming`: every disparity each cycle "
         "as the pixels arrive, no frame stores. Each run is placed with nextpnr seeds "
         f"{', '.join(map(str, SEEDS))} (`trinocular synth --seed 1 2 3`); Fmax is the lowest, "
         "the seeds' own in brackets. Cycles/frame: the frame period (W·H and the post "
         "filter's busy cycles); latency: cycles from a frame's last camera pixel to its last "
-        "result. support_45k: the same with the support pixel rule (`--pixel-rule support`, "
+        "result. support_45k: the same with the support pixel rule (`--pixel-rule support`: the "
+        "robust preset, "
         "docs/model.md §2.2: each camera's gradient magnitude beside its segments, every "
         "step's vote and running support, a tree that keeps the best supported step), on "
         "the ECP5-45k: on the 25k nextpnr finds no placement (31 165 logic cells of 24 288, "
@@ -168,11 +169,11 @@ def write_report(results, out):
         "frames/s | LUT mapper |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for name in ("half_25k", "robust_25k", "paper_25k", "keep_up_85k", "paper_640x480_85k"):
+    for name in ("half_25k", "geometry_25k", "paper_25k", "keep_up_85k", "paper_640x480_85k"):
         if name in results:
             lines.append(_fpga_row(name, results[name]))
-    targets = [("robust_25k", "the defaults (the robust preset) on ECP5-25k: Fmax ≥ 100 MHz, "
-                              "≥ 100 frames/s", 100, 100),
+    targets = [("geometry_25k", "the defaults (the geometry preset) on ECP5-25k: Fmax ≥ 100 MHz, "
+                                "≥ 100 frames/s", 100, 100),
                ("half_25k", "half-pixel disparities without the geometry check on ECP5-25k: "
                             "Fmax ≥ 100 MHz, ≥ 100 frames/s", 100, 100),
                ("paper_25k", "the paper's configuration on ECP5-25k: Fmax ≥ 100 MHz, "

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Sweep the post filter's geometry check over cluttered road scenes (the measurement behind the
-``robust`` preset; docs/model.md §3.1).
+``geometry`` and ``robust`` presets; docs/model.md §3.1).
 
 Renders scenes with ``--clutter`` none, light and heavy (``trinocular scene --clutter``), the lead
 vehicle at every ``--step`` metres from 5 to 50 m (a car, a van or a truck by seed) and without

@@ -118,9 +118,11 @@ def add_config_flags(parser):
     group = parser.add_argument_group("configuration (defaults as StereoConfig)")
     group.add_argument("--preset", choices=list(PRESETS), default=DEFAULT_PRESET,
                        help="a named set of the fields below, which flags then override: "
-                            "robust (half-pixel disparities with the geometry check of the "
+                            "geometry (half-pixel disparities with the geometry check of the "
                             "peak, against phantom objects from roadside clutter: the "
-                            "defaults), half (the same without the check) or paper (the "
+                            "defaults), robust (the same with the support pixel rule and the "
+                            "streaming matcher: the best per-pixel disparities; needs an "
+                            "ECP5-45k), half (geometry without the check) or paper (the "
                             "paper's rules: whole pixels, threshold 12) (default %(default)s)")
     defaults = StereoConfig()
     for f in fields(StereoConfig):

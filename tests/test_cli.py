@@ -74,7 +74,7 @@ def test_run_writes_every_map_and_the_result(triplet, tmp_path):
                 "multi_pixels", "backend", "config"):
         assert key in written
     assert written["backend"] == "verilator" and written["config"]["max_disparity"] == 12
-    assert written["preset"] == "robust"                     # the defaults' preset
+    assert written["preset"] == "geometry"                   # the defaults' preset
     for name, dtype in map_dtypes(StereoConfig()).items():   # the geometry check's maps too
         array = np.load(tmp_path / f"{name}.npy")
         assert array.dtype == dtype, name

@@ -404,12 +404,14 @@ def test_the_half_preset_and_a_flag_over_it(capsys, triplet, tmp_path):
                              "half", "--histogram-threshold", "7", "--json")
     assert status == 0 and json.loads(stdout)["config"]["histogram_threshold"] == 7
     assert json.loads(stdout)["preset"] is None             # no preset has that threshold
-    for preset in ("paper", "robust"):
+    for preset in ("paper", "geometry", "robust"):
         status, stdout, _ = call(capsys, *COMMANDS["run"](triplet, tmp_path / preset),
                                  "--preset", preset, "--json")
         result = json.loads(stdout)
         assert status == 0 and result["preset"] == preset
-        assert result["config"]["min_object_height_m"] == (0.5 if preset == "robust" else None)
+        assert result["config"]["min_object_height_m"] == (None if preset == "paper" else 0.5)
+        assert result["config"]["pixel_rule"] == ("support" if preset == "robust" else
+                                                  "largest")
 
 
 def test_result_json_of_a_complete_folder(capsys, triplet, tmp_path):

@@ -101,9 +101,10 @@ def test_half_disparities_count_in_steps():
 
 
 def test_presets():
-    # The defaults are the robust preset; the half preset is it without the geometry check, the
-    # paper preset differs from that in the rule and threshold only.
-    assert StereoConfig.preset(DEFAULT_PRESET) == StereoConfig() and DEFAULT_PRESET == "robust"
+    # The defaults are the geometry preset; the half preset is it without the geometry check,
+    # the paper preset differs from that in the rule and threshold only; the robust preset is
+    # the geometry one with the support rule, in the streaming matcher.
+    assert StereoConfig.preset(DEFAULT_PRESET) == StereoConfig() and DEFAULT_PRESET == "geometry"
     assert StereoConfig.preset("half") == StereoConfig(min_object_height_m=None)
     paper = StereoConfig.preset("paper")
     assert paper == StereoConfig(half_disparities=False, histogram_threshold=12,
@@ -112,15 +113,21 @@ def test_presets():
     half = StereoConfig.preset("half", width=64, max_disparity=12)
     assert half.half_disparities and half.histogram_threshold == 20 and half.width == 64
     assert StereoConfig.preset("half", histogram_threshold=12).histogram_threshold == 12
+    geometry = StereoConfig.preset("geometry")
+    assert geometry == StereoConfig(min_object_height_m=0.5, road_tolerance_m=0.3,
+                                    near_tolerance_m=0.9, standing_pixels=3)
     robust = StereoConfig.preset("robust")
-    assert robust == StereoConfig(min_object_height_m=0.5, road_tolerance_m=0.3,
-                                  near_tolerance_m=0.9, standing_pixels=3)
+    assert robust == geometry.replace(matcher="streaming", pixel_rule="support")
+    # A preset over another's configuration is that preset: each states the matcher and rule.
+    assert robust.replace(**PRESETS["half"]) == StereoConfig.preset("half")
     for name in PRESETS:
         assert StereoConfig.preset(name, width=64, max_disparity=12).preset_name == name
     assert StereoConfig(histogram_threshold=7).preset_name is None
     assert robust.geometry_check and not StereoConfig.preset("half").geometry_check
+    assert StereoConfig.preset("geometry", matcher="streaming").preset_name is None
     # A preset states every field it sets, so that a flag beside it overrides only that one.
     assert StereoConfig.preset("paper", min_object_height_m=0.5).geometry_check
     with pytest.raises(ValueError,
-                       match="^preset must be one of robust, half, paper, not 'fast'$"):
+                       match="^preset must be one of robust, geometry, half, paper, not "
+                             "'fast'$"):
         StereoConfig.preset("fast")

@@ -80,15 +80,20 @@ def test_quick_run_writes_the_report(tmp_path):
     assert "Where the paper's rule misses most" in text and "54 m (d = 3.56)" in text
     # The half-pixel rule side by side: on the same scenes, Tsukuba and the ablation.
     assert "half-pixel rule within ±1 d" in text and "col2/3/4 (half-pixel)" in text
+    assert "geometry preset within ±1 d" in text and "with the geometry preset" in text
     assert "robust preset within ±1 d" in text and "with the robust preset" in text
     assert "| trinocular, half-pixel disparities |" in text
-    assert ("false detections: paper's rule **0 of 4**, half-pixel rule **0 of 4**, robust "
-            "preset **0 of 4**") in text
+    assert ("false detections: paper's rule **0 of 4**, half-pixel rule **0 of 4**, geometry "
+            "preset **0 of 4**, robust preset **0 of 4**") in text
+    # Tsukuba per pixel with the robust preset's support rule: more than twice the paper's.
+    assert "| col2/3/4 (robust: support) | 96 |" in text and "2.14 times the paper's" in text
     assert "| 20 m | 1 | 9.6 |" in text
     assert "1 of 1 sample scenes" in text
     # Cluttered roads: the quick subset (light and heavy, 12 and 40 m, 2 vehicle-free roads a
-    # clutter and light) shows the phantoms of the half preset and the robust preset's answer.
-    assert "| light | 1 | 0/2 · 2/2 | 0/2 · 2/2 | 2/2 · 0/2 |" in text
+    # clutter and light) shows the phantoms of the half preset and the geometry and robust
+    # presets' answer.
+    assert "| light | 1 | 0/2 · 2/2 | 0/2 · 2/2 | 2/2 · 0/2 | 2/2 · 0/2 |" in text
+    assert "geometry preset **8 of 8** (100.0 %), phantoms 0 of 8" in text
     assert "robust preset **8 of 8** (100.0 %), phantoms 0 of 8" in text
     for picture in ("distance.png", "detection.png", "scene_20m_light1_disparity.png",
                     "scene_20m_light1_histogram.png"):

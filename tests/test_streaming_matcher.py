@@ -206,7 +206,7 @@ def test_the_core_with_it_equals_the_model(small_images):
 
 @pytest.mark.parametrize("config", [STREAMING, STREAMING.replace(
     width=64, height=32, max_disparity=12, half_disparities=False, histogram_threshold=8,
-    min_object_height_m=0.3, camera_height_m=0.4)], ids=["32x24-robust", "64x32-geometry"])
+    min_object_height_m=0.3, camera_height_m=0.4)], ids=["32x24-geometry", "64x32-geometry"])
 def test_every_frame_of_free_running_cameras_is_reported(config):
     # The cameras send frames back to back, one pixel a clock, without waiting for `ready`:
     # the paper's matcher drops most of them; this one reports every frame, each exact, while

@@ -255,7 +255,7 @@ def test_near_tolerance_only_moves_bins_whose_road_is_below_the_frame():
 @pytest.mark.parametrize("config", [
     GEOMETRY, PAPER.replace(min_object_height_m=0.5),
     GEOMETRY.replace(min_object_height_m=0.9, road_tolerance_m=0.45, near_tolerance_m=0.6),
-    StereoConfig.preset("robust"),
+    StereoConfig.preset("geometry"),
     StereoConfig.preset("robust", camera_height_m=1.7, baseline_m=0.2, focal_px=500.0),
 ])
 def test_geometry_tables_classify_rows_by_their_height_above_the_road(config):

@@ -22,7 +22,7 @@ from trinocular.sim.scenes.road import SceneSpec, render_scene
 from conftest import SMALL, tsukuba_triplet
 from helpers import assert_one_line_error, model_outputs, random_inputs, trinocular
 
-FULL = StereoConfig()                       # the defaults: the robust preset
+FULL = StereoConfig()                       # the defaults: the geometry preset
 PAPER = StereoConfig.preset("paper")       # whole pixels
 
 
@@ -80,15 +80,15 @@ def test_full_frame_of_either_rule_equals_the_model(full_build, distance):
         assert paper.found and abs(paper.nearest_disparity - true_px) <= 1
 
 
-def test_full_frame_of_the_robust_preset_on_a_cluttered_road_equals_the_model():
+def test_full_frame_of_the_geometry_preset_on_a_cluttered_road_equals_the_model():
     # The geometry check (docs/model.md §3.1) at 256 x 256: every map, the bins' foot and
     # head pixels included, bit-exact, on heavy clutter where the half preset reports a
-    # phantom and the robust one the lead vehicle.
-    robust = StereoConfig.preset("robust")
-    scene = render_scene(robust, SceneSpec(lead_distance_m=30.0, seed=3, clutter="heavy"))
+    # phantom and the geometry one the lead vehicle.
+    geometry = StereoConfig.preset("geometry")
+    scene = render_scene(geometry, SceneSpec(lead_distance_m=30.0, seed=3, clutter="heavy"))
     images = (scene.left, scene.center, scene.right)
-    reference = api.run(robust, *images, backend="numpy")
-    result = api.run(robust, *images, backend="verilator", gaps=0.1, stalls=0.2, seed=5)
+    reference = api.run(geometry, *images, backend="numpy")
+    result = api.run(geometry, *images, backend="verilator", gaps=0.1, stalls=0.2, seed=5)
     assert_same_maps(result, reference)
     assert set(SUPPORT_MAPS) <= result.maps.keys()
     assert result.maps["histogram_feet"].any() and result.maps["histogram_heads"].any()
@@ -285,10 +285,10 @@ def test_verilated_tracker_takes_long_gaps_as_the_amaranth_driver_does():
 
 @pytest.mark.parametrize("case", ["tsukuba", "clutter-15m"])
 def test_full_frame_of_the_support_rule_equals_the_model(case):
-    # The support pixel rule (docs/model.md §2.2) in the streaming matcher at 256 x 256 under
-    # Verilator: every map and the result equal to the model's, on the real images and on a
-    # cluttered road; and it is not the largest-step rule's map.
-    config = StereoConfig(matcher="streaming", pixel_rule="support")
+    # The robust preset: the support pixel rule (docs/model.md §2.2) in the streaming matcher,
+    # at 256 x 256 under Verilator: every map and the result equal to the model's, on the real
+    # images and on a cluttered road; and it is not the largest-step rule's map.
+    config = StereoConfig.preset("robust")
     if case == "tsukuba":
         images = tsukuba_triplet(1)[:3]
     else:

@@ -22,7 +22,8 @@ from ..scenes.road import LABELS, VEHICLE_KINDS, SceneSpec, render_scene
 
 __all__ = ["DISTANCES", "ILLUMINATIONS", "TUNING_SEEDS", "REPORT_SEED", "CLUTTER_SEED", "Case",
            "ClutterCase", "scene_case", "clutter_case", "clutter_case_of", "distance_error",
-           "accuracy", "match_binocular", "peer_disparity", "half_config", "robust_config"]
+           "accuracy", "match_binocular", "peer_disparity", "half_config", "geometry_config",
+           "robust_config"]
 
 DISTANCES = (5.0, 10.0, 15.0, 20.0, 30.0, 40.0, 60.0, 80.0)
 
@@ -211,32 +212,38 @@ class ClutterCase:
         return hit and not any(far - 1 <= px <= near + 1 for far, near in self.in_lane)
 
 
-#: The fields of the geometry check of the peak (docs/model.md §3.1), as the robust preset sets
-#: them for the peers' post filter.
+#: The fields of the geometry check of the peak (docs/model.md §3.1), as the geometry and robust
+#: presets set them for the peers' post filter.
 GEOMETRY_FIELDS = ("min_object_height_m", "road_tolerance_m", "near_tolerance_m",
                    "standing_pixels")
 
+#: The presets the cluttered roads compare.
+CLUTTER_PRESETS = ("paper", "half", "geometry", "robust")
+
 
 def clutter_rules():
-    """The rules the cluttered roads compare, by name: the three presets, and the post filter
-    the peers' disparities (whole pixels) go through, the paper's with the geometry check."""
-    rules = {name: StereoConfig.preset(name) for name in ("paper", "half", "robust")}
-    robust = PRESETS["robust"]
-    peers = rules["paper"].replace(**{name: robust[name] for name in GEOMETRY_FIELDS})
+    """The rules the cluttered roads compare, by name: the presets, and the post filter the
+    peers' disparities (whole pixels) go through, the paper's with the geometry check."""
+    rules = {name: StereoConfig.preset(name) for name in CLUTTER_PRESETS}
+    geometry = PRESETS["geometry"]
+    peers = rules["paper"].replace(**{name: geometry[name] for name in GEOMETRY_FIELDS})
     return rules, peers
 
 
 def clutter_case(spec):
-    """Render a cluttered ``spec`` once and measure it with every rule and peer. The robust
-    preset's matching is the half preset's, so its peak comes from the same disparity map."""
+    """Render a cluttered ``spec`` once and measure it with every rule and peer. The geometry
+    preset's matching is the half preset's, so its peak comes from the same disparity map; the
+    robust preset's support rule matches anew."""
     rules, peer_rule = clutter_rules()
     scene = render_scene(rules["half"], spec)
     images = (scene.left, scene.center, scene.right)
     paper = model.run_model(rules["paper"], *images).peak
     half = model.run_model(rules["half"], *images)
-    robust = peak_of(half.maps["disparity"], rules["robust"])
+    geometry = peak_of(half.maps["disparity"], rules["geometry"])
+    robust = model.run_model(rules["robust"], *images).peak
     found = {name: (peak.found, rules[name].disparity_px(peak.disparity))
-             for name, peak in (("paper", paper), ("half", half.peak), ("robust", robust))}
+             for name, peak in (("paper", paper), ("half", half.peak), ("geometry", geometry),
+                                ("robust", robust))}
     edges = half.maps["segments_center_pos"] | half.maps["segments_center_neg"]
     for kind in ("StereoBM", "StereoSGBM"):
         d = peer_disparity(kind, scene.center, scene.right, peer_rule)
@@ -337,6 +344,11 @@ def half_config(config):
     """The half-pixel rule beside ``config``: the same, with the ``half`` preset's fields
     (:data:`~trinocular.hdl.config.PRESETS`)."""
     return config.replace(**PRESETS["half"])
+
+
+def geometry_config(config):
+    """The geometry preset (the defaults) beside ``config``: the same, with its fields."""
+    return config.replace(**PRESETS["geometry"])
 
 
 def robust_config(config):

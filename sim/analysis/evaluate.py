@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ...hdl.config import StereoConfig
+from ...hdl.config import DEFAULT_PRESET, StereoConfig
 from ...hdl.tables import sobel_table
 from .. import model
 from ..scenes.road import SceneSpec, render_scene
@@ -39,6 +39,7 @@ from .cases import (
     detection_sweep,
     distance_error,
     empty_sweep,
+    geometry_config,
     half_config,
     match_binocular,
     peak_of,
@@ -54,12 +55,19 @@ from .pictures import detection_plot, disparity_picture, distance_plots, histogr
 __all__ = ["evaluate"]
 
 
-CLUTTER_COLUMNS = {"paper": "paper preset", "half": "half preset", "robust": "robust preset",
+CLUTTER_COLUMNS = {"paper": "paper preset", "half": "half preset",
+                   "geometry": "geometry preset", "robust": "robust preset",
                    "StereoBM": "StereoBM", "StereoSGBM": "StereoSGBM"}
+
+#: The presets beyond the paper and the half-pixel rule, as the sweeps name them, and what
+#: they add (docs/model.md).
+PRESET_RULES = {"geometry preset": "half pixels and the geometry check of the peak, "
+                                   "docs/model.md §3.1",
+                "robust preset": "the geometry preset with the support pixel rule, §2.2"}
 
 
 def _clutter_section(cases):
-    """The cluttered roads' table, sentences and figures."""
+    """The cluttered roads' table, totals, and the misses of the presets beyond the half's."""
     rows, figures = [], {}
     for clutter in CLUTTER_LEVELS:
         for light in SWEEP_ILLUMINATIONS:
@@ -79,16 +87,19 @@ def _clutter_section(cases):
     for name in CLUTTER_COLUMNS:
         cells = [v for (_, _, n), v in figures.items() if n == name]
         totals[name] = tuple(sum(v[k] for v in cells) for k in range(4))
-    missed = [c for c in cases if c.distance is not None and not c.within("robust")]
-    listed = ", ".join(f"{c.clutter} {c.distance:g} m light {c.illumination:g} seed {c.seed} "
-                       f"({_clutter_outcome(c)})" for c in missed[:12])
-    if len(missed) > 12:
-        listed += f" (the first 12 of {len(missed)})"
-    return table, totals, listed
+    misses = {}
+    for name in ("geometry", "robust"):
+        missed = [c for c in cases if c.distance is not None and not c.within(name)]
+        listed = ", ".join(f"{c.clutter} {c.distance:g} m light {c.illumination:g} seed "
+                           f"{c.seed} ({_clutter_outcome(c, name)})" for c in missed[:12])
+        if len(missed) > 12:
+            listed += f" (the first 12 of {len(missed)})"
+        misses[name] = listed
+    return table, totals, misses
 
 
-def _clutter_outcome(case):
-    hit, px = case.found["robust"]
+def _clutter_outcome(case, name):
+    hit, px = case.found[name]
     seen = f"found at {px:g} px" if hit else "nothing found"
     return f"{seen}, true {case.true_disparity:.2f}, {case.visible:.0%} visible"
 
@@ -145,12 +156,12 @@ def _synthetic_section(config, cases, distances, illuminations):
     return text, false
 
 
-def detection_columns(config, paper, half=None, robust=None):
+def detection_columns(config, paper, half=None, presets=None):
     """``{name: [(case, within ±1 d)]}``: the core with the paper's rule (and the half-pixel
-    rule and the robust preset, on the same scenes), and the peers through the same post
-    filter."""
+    rule and ``presets``, ``{name: cases}``, on the same scenes), and the peers through the same
+    post filter."""
     columns = {"paper's rule": [(c, c.within_quantisation) for c in paper]}
-    for name, cases in (("half-pixel rule", half), ("robust preset", robust)):
+    for name, cases in (("half-pixel rule", half), *(presets or {}).items()):
         if cases is not None:
             columns[name] = [(c, c.within_quantisation) for c in cases]
     for kind in ("StereoBM", "StereoSGBM"):
@@ -236,7 +247,7 @@ def _within_to_60(cases):
     return f"**{ok} of {len(near)} ({100 * ok / len(near):.1f} %)**"
 
 
-def _summary(config, cases, tsukuba, dense=None, half=None, empty=None, robust=None):
+def _summary(config, cases, tsukuba, dense=None, half=None, empty=None, presets=None):
     """Sentences computed from the results: what works, where it fails, by how much."""
     lines = []
     if dense:
@@ -252,10 +263,11 @@ def _summary(config, cases, tsukuba, dense=None, half=None, empty=None, robust=N
             lines.append(f"- The same scenes with half-pixel disparities (`--preset half`, "
                          f"docs/model.md §2.1, {_rule_defaults(half_config(config))}): "
                          f"{_within_to_60(half)}.")
-        if robust:
-            lines.append(f"- The same scenes with the robust preset (the default, `--preset "
-                         f"robust`: half pixels and the geometry check of the peak, "
-                         f"docs/model.md §3.1): {_within_to_60(robust)}.")
+        for name, found in (presets or {}).items():
+            flag = name.split()[0]
+            default = ", the default" if flag == DEFAULT_PRESET else ""
+            lines.append(f"- The same scenes with the {name} (`--preset {flag}`{default}: "
+                         f"{PRESET_RULES[name]}): {_within_to_60(found)}.")
     if empty:
         lines.append("- Vehicle-free scenes of those seeds, false detections: " + ", ".join(
             f"{name} {sum(c.found for c in cases)} of {len(cases)}"
@@ -300,13 +312,22 @@ def _summary(config, cases, tsukuba, dense=None, half=None, empty=None, robust=N
                          "safety) turns every chance triple coincidence at a larger disparity "
                          "into a nearer, wrong match; on a scene whose true disparities are 5 "
                          "to 14 px, a Dmax of 96 offers many." if bm > core else ""))
+        robust = tsukuba.get((1, config.max_disparity, "robust"))
+        if robust:
+            paper_pixels = tsukuba[1, config.max_disparity, "pixels"]
+            lines.append(
+                f"- The same with the robust preset's support rule (docs/model.md §2.2): "
+                f"**{robust[0]:.3f}** of its {robust[1]} matches with a true disparity, "
+                f"{robust[0] / core:.2f} times the paper's rule's {core:.3f} of "
+                f"{paper_pixels}.")
     return lines
 
 
 def _tsukuba_section(config, views):
     rows = []
     figures = {}
-    rules = ((config, ""), (half_config(config), " (half-pixel)"))
+    rules = ((config, ""), (half_config(config), " (half-pixel)"),
+             (robust_config(config), " (robust: support)"))
     for (step, cols), (rule, name) in itertools.product(((1, (2, 3, 4)), (2, (1, 3, 5))), rules):
         *images, truth = tsukuba_triplet(views, step)
         for dmax in (config.max_disparity, 16 * step):
@@ -324,10 +345,13 @@ def _tsukuba_section(config, views):
             for kind in ("StereoBM", "StereoSGBM"):
                 peers[kind] = accuracy(peer_disparity(kind, images[1], images[2], c), truth,
                                        matched)[0]
-            if rule.half_disparities:
+            if rule.pixel_rule == "support":
+                figures[step, dmax, "robust"] = acc_all, n_all
+            elif rule.half_disparities:
                 figures[step, dmax, "half"] = acc_all
             else:
                 figures[step, dmax] = acc_all
+                figures[step, dmax, "pixels"] = n_all
                 figures[step, dmax, "StereoBM"] = peers["StereoBM"]
             rows.append([f"col{cols[0]}/{cols[1]}/{cols[2]}{name}", dmax, f"{coverage:.3f}", n_all,
                          f"{acc_all:.3f}", f"{acc_single:.3f}", f"{peers['StereoBM']:.3f}",
@@ -448,8 +472,8 @@ def evaluate(out_dir, *, quick=False, seeds=None, data_dir=None, verilator=True)
 
     Returns a dictionary of the headline figures (for tests and callers).
     """
-    # The paper's rule is the base of every table; the half-pixel rule (half_config) and the
-    # robust preset (robust_config), the default, stand beside it.
+    # The paper's rule is the base of every table; the half-pixel rule (half_config), the
+    # geometry preset (geometry_config, the default) and the robust one stand beside it.
     config = StereoConfig.preset("paper")
     # Read first: a bad file in the data folder fails the command before the sweep, not after.
     data_dir = Path(data_dir) if data_dir else None
@@ -470,14 +494,17 @@ def evaluate(out_dir, *, quick=False, seeds=None, data_dir=None, verilator=True)
     dense = detection_sweep(config, dense_distances, SWEEP_ILLUMINATIONS, dense_seeds)
     half = detection_sweep(half_config(config), dense_distances, SWEEP_ILLUMINATIONS,
                             dense_seeds, peers=False)
-    robust = detection_sweep(robust_config(config), dense_distances, SWEEP_ILLUMINATIONS,
-                              dense_seeds, peers=False)
+    presets = {name: detection_sweep(rule(config), dense_distances, SWEEP_ILLUMINATIONS,
+                                     dense_seeds, peers=False)
+               for name, rule in (("geometry preset", geometry_config),
+                                  ("robust preset", robust_config))}
     empty = {"paper's rule": empty_sweep(config, SWEEP_ILLUMINATIONS, dense_seeds),
              "half-pixel rule": empty_sweep(half_config(config), SWEEP_ILLUMINATIONS,
                                              dense_seeds),
-             "robust preset": empty_sweep(robust_config(config), SWEEP_ILLUMINATIONS,
-                                           dense_seeds)}
-    detection = _detection_section(config, detection_columns(config, dense, half, robust), out,
+             **{name: empty_sweep(rule(config), SWEEP_ILLUMINATIONS, dense_seeds)
+                for name, rule in (("geometry preset", geometry_config),
+                                   ("robust preset", robust_config))}}
+    detection = _detection_section(config, detection_columns(config, dense, half, presets), out,
                                    empty)
     clutter_cases = cluttered_roads(quick)
     clutter, clutter_totals, clutter_missed = _clutter_section(clutter_cases)
@@ -493,14 +520,15 @@ def evaluate(out_dir, *, quick=False, seeds=None, data_dir=None, verilator=True)
         f"({'a small subset, as CI runs it' if quick else 'the full sweep'}); every figure "
         "below is computed in that run. The tables are of the paper's rule (`--preset paper`: "
         "256 × 256, Dmax 96, whole-pixel disparities, threshold 12, B = 0.30 m, f = 640 px, "
-        "Z = 192 m / d); half-pixel disparities (`--preset half`) and the default, the robust "
-        "preset (`--preset robust`: half pixels and the geometry check of the peak), stand "
-        "beside it where named, the default chosen by the summary's lines on them. The sweeps "
-        "use the numpy model, bit-exact with the gateware.",
+        "Z = 192 m / d); half-pixel disparities (`--preset half`), the default, the geometry "
+        "preset (`--preset geometry`: half pixels and the geometry check of the peak), and the "
+        "robust preset (`--preset robust`: the geometry preset with the support pixel rule, "
+        "in the streaming matcher) stand beside it where named. The sweeps use the numpy "
+        "model, bit-exact with the gateware.",
         "",
         "## Summary",
         "",
-        *_summary(config, cases, tfig if tsukuba else None, dense, half, empty, robust),
+        *_summary(config, cases, tfig if tsukuba else None, dense, half, empty, presets),
         _clutter_summary(clutter_totals),
         "",
         "## Detection at every metre",
@@ -510,8 +538,8 @@ def evaluate(out_dir, *, quick=False, seeds=None, data_dir=None, verilator=True)
         f"seed(s) each (seeds from {REPORT_SEED}; the defaults were chosen on seeds "
         f"{TUNING_SEEDS.start}…{TUNING_SEEDS.stop - 1}): a grid dense enough that a failure "
         "between the table's distances shows. *Within ±1 d* as in the table below; the "
-        "half-pixel rule (docs/model.md §2.1) and the robust preset (§3.1) on the same "
-        "scenes; the peers through the "
+        "half-pixel rule (docs/model.md §2.1), the geometry preset (§3.1) and the robust "
+        "preset (§2.2) on the same scenes; the peers through the "
         "paper's post filter on the same centre edge pixels.",
         "",
         detection,
@@ -523,7 +551,7 @@ def evaluate(out_dir, *, quick=False, seeds=None, data_dir=None, verilator=True)
         f"`trinocular scene --clutter light|heavy` (regularly spaced fence and lamp posts on "
         f"both sides, buildings and trees, next-lane vehicles, shadows; heavy: more and nearer, "
         f"a gantry, a vehicle changing lanes, one behind the lead), on measuring seeds from "
-        f"{CLUTTER_SEED} only (the robust preset's geometry check was chosen on seeds "
+        f"{CLUTTER_SEED} only (the presets' geometry check was chosen on seeds "
         f"{TUNING_SEEDS.start}…{TUNING_SEEDS.stop - 1}: `scripts/sweep_geometry.py`). Lead "
         f"vehicle (car, van or truck by seed) at {_span(clutter_distances)} m, "
         "*leads*: found within ±1 px of the lead vehicle (or of a vehicle changing lanes in "
@@ -531,12 +559,14 @@ def evaluate(out_dir, *, quick=False, seeds=None, data_dir=None, verilator=True)
         "which something was reported that is not a vehicle reaching into the lane (one "
         "changing lanes, within ±1 px of the depths its side spans, is a real object). The "
         "peers' "
-        "disparities go through the paper's post filter with the robust preset's geometry "
+        "disparities go through the paper's post filter with the presets' geometry "
         "check, on the same centre edge pixels.",
         "",
         clutter,
         "",
-        f"The robust preset's misses: {clutter_missed or 'none'}.",
+        f"The geometry preset's misses: {clutter_missed['geometry'] or 'none'}.",
+        "",
+        f"The robust preset's misses: {clutter_missed['robust'] or 'none'}.",
         "",
         "## Synthetic road scenes",
         "",
@@ -553,7 +583,7 @@ def evaluate(out_dir, *, quick=False, seeds=None, data_dir=None, verilator=True)
         "![measured against true distance](distance.png)",
     ]
     figures = {"cases": cases, "false_detections": false, "dense": dense, "half": half,
-               "robust": robust,
+               "geometry": presets["geometry preset"], "robust": presets["robust preset"],
                "empty": empty, "clutter": clutter_totals}
 
     if tsukuba is not None:
@@ -562,9 +592,10 @@ def evaluate(out_dir, *, quick=False, seeds=None, data_dir=None, verilator=True)
                      "University of Tsukuba multiview data (Scharstein & Szeliski, IJCV 2002), "
                      "the 256 × 256 window rows 16…271, columns 64…319, centre view col3. "
                      "*Coverage*: matched centre edge pixels / centre edge pixels. The peers are "
-                     "scored on the same pixels the core matched. The robust preset matches as "
-                     "the half-pixel rule does (its geometry check is in the post filter): its "
-                     "per-pixel figures are the half-pixel rows.", "", tsukuba]
+                     "scored on the same pixels the core matched. The geometry preset matches "
+                     "as the half-pixel rule does (its geometry check is in the post filter): "
+                     "its per-pixel figures are the half-pixel rows; the robust preset's are "
+                     "its own (the support pixel rule, docs/model.md §2.2).", "", tsukuba]
     show_progress("ablations", 0, 1)
     light, matching = _ablation_section(config, seeds, distances)
     show_progress("ablations", 1, 1)
