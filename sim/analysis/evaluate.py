@@ -494,16 +494,14 @@ def evaluate(out_dir, *, quick=False, seeds=None, data_dir=None, verilator=True)
     dense = detection_sweep(config, dense_distances, SWEEP_ILLUMINATIONS, dense_seeds)
     half = detection_sweep(half_config(config), dense_distances, SWEEP_ILLUMINATIONS,
                             dense_seeds, peers=False)
-    presets = {name: detection_sweep(rule(config), dense_distances, SWEEP_ILLUMINATIONS,
-                                     dense_seeds, peers=False)
-               for name, rule in (("geometry preset", geometry_config),
-                                  ("robust preset", robust_config))}
+    beyond = {"geometry preset": geometry_config(config), "robust preset": robust_config(config)}
+    presets = {name: detection_sweep(rule, dense_distances, SWEEP_ILLUMINATIONS, dense_seeds,
+                                     peers=False) for name, rule in beyond.items()}
     empty = {"paper's rule": empty_sweep(config, SWEEP_ILLUMINATIONS, dense_seeds),
              "half-pixel rule": empty_sweep(half_config(config), SWEEP_ILLUMINATIONS,
                                              dense_seeds),
-             **{name: empty_sweep(rule(config), SWEEP_ILLUMINATIONS, dense_seeds)
-                for name, rule in (("geometry preset", geometry_config),
-                                   ("robust preset", robust_config))}}
+             **{name: empty_sweep(rule, SWEEP_ILLUMINATIONS, dense_seeds)
+                for name, rule in beyond.items()}}
     detection = _detection_section(config, detection_columns(config, dense, half, presets), out,
                                    empty)
     clutter_cases = cluttered_roads(quick)

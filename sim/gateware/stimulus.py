@@ -282,7 +282,7 @@ def feature_frame(values_by_port, config):
     ``values_by_port`` maps a port of :data:`FEATURE_PORTS` to the raw payloads of that frame's
     pixels. Returns ``(maps, firsts)``: ``maps[stage]`` is the gradient (int8) or a
     ``(pos, neg)`` pair of bool maps, ``firsts[stage]`` the ``first`` flag of every pixel; with
-    the ``support`` pixel rule also ``maps["magnitude"]``, the ``|g|`` the segments carry.
+    the ``support`` pixel rule also ``maps["magnitude"]``, the ``|g| >> S`` the segments carry.
     """
     maps, firsts = {}, {}
     for port, values in values_by_port.items():
