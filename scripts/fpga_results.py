@@ -24,7 +24,7 @@ Runs, each through `trinocular.sim.flows.synth` exactly as `trinocular synth` do
   beside ``asic_matcher``);
 * ``support_45k``, ``asic_support_matcher``: the same 256 x 256 with the support pixel rule
   (``--pixel-rule support``, docs/model.md §2.2: the ``robust`` preset) on ECP5-45k (it needs
-  128 % of the 25k's logic cells), seeds 1, 2, 3, and the streaming
+  128 % of the 25k's logic cells), seeds 1 and 2, and the streaming
   matcher with it alone as gates (the paper's configuration, beside ``asic_streaming_matcher``).
 
 About fifty minutes on this machine; progress on stderr.
@@ -51,6 +51,9 @@ STREAMING_720 = STREAMING.replace(width=1280, height=720, max_disparity=255)
 SUPPORT = StereoConfig.preset("robust")          # STREAMING with the support rule
 #: Placement seeds of the streaming runs.
 SEEDS = (1, 2, 3)
+#: The support rule's: seeds 1 and 2 took 32 and 10 minutes; seed 3's routing had not ended
+#: after 48 (2026-12-18), as seed 1's of the streaming core once did.
+SUPPORT_SEEDS = (1, 2)
 
 RUNS = {
     "paper_25k": lambda: synthesize(PAPER, device="ecp5-25k"),
@@ -67,7 +70,7 @@ RUNS = {
     "streaming_1280x720_85k": lambda: synthesize(STREAMING_720, device="ecp5-85k", seeds=SEEDS),
     "asic_streaming_matcher": lambda: synthesize_asic(PAPER.replace(matcher="streaming"),
                                                       unit="streaming_matcher"),
-    "support_45k": lambda: synthesize(SUPPORT, device="ecp5-45k", seeds=SEEDS),
+    "support_45k": lambda: synthesize(SUPPORT, device="ecp5-45k", seeds=SUPPORT_SEEDS),
     "asic_support_matcher": lambda: synthesize_asic(
         PAPER.replace(matcher="streaming", pixel_rule="support"), unit="streaming_matcher"),
 }
@@ -113,11 +116,14 @@ def _streaming_report(results):
         "the seeds' own in brackets. Cycles/frame: the frame period (W·H and the post "
         "filter's busy cycles); latency: cycles from a frame's last camera pixel to its last "
         "result. support_45k: the same with the support pixel rule (`--pixel-rule support`: the "
-        "robust preset, "
-        "docs/model.md §2.2: each camera's gradient magnitude beside its segments, every "
-        "step's vote and running support, a tree that keeps the best supported step), on "
-        "the ECP5-45k: on the 25k nextpnr finds no placement (31 165 logic cells of 24 288, "
-        "128 %).",
+        "robust preset, docs/model.md §2.2: each camera's gradient magnitude beside its "
+        "segments, every step's vote and running support, a tree that keeps the best "
+        "supported step), on the ECP5-45k, seeds "
+        f"{', '.join(map(str, SUPPORT_SEEDS))} (the third's routing did not end): on the 25k "
+        "nextpnr finds no placement (31 165 logic cells of 24 288, 128 %). Below 100 MHz "
+        "its paths are mostly routing across a chip 71 % full (seed 2's: 14.5 ns, 12.1 of "
+        "them routing, from a feature extractor's frame-cut flags to the matcher's input "
+        "registers).",
         "",
         "| run | configuration | device | Fmax MHz (seeds) | LUT4 | FF | DP16KD | cycles/frame | "
         "frames/s | latency | LUT mapper |",
