@@ -5,7 +5,7 @@ from amaranth.lib import data, memory, wiring
 from amaranth.lib.wiring import In, Out
 
 from .config import require_config
-from .memories import NO_COLLISIONS, read_value
+from .memories import NO_COLLISIONS, assert_no_collision, read_value
 from .raster import EDGE_LAYOUT, input_layout, raster_signature
 
 __all__ = ["FrameStore", "word_layout", "read_signature"]
@@ -168,6 +168,7 @@ class FrameStore(wiring.Component):
                 m.d.comb += port.addr.eq(read.addr)
                 with m.If(read.en):
                     m.d.sync += held[lane].eq(read_value(port, write_ports[lane]))
+                assert_no_collision(m, platform, port, write_ports[lane], read.en)
             m.d.comb += read.data.eq(held)
 
         x = Signal(range(width))

@@ -4,7 +4,7 @@ from amaranth.hdl import Module, Mux, Shape, Signal
 from amaranth.lib import data, memory, wiring
 from amaranth.lib.wiring import In, Out
 
-from .memories import NO_COLLISIONS, read_value
+from .memories import NO_COLLISIONS, assert_no_collision, read_value
 
 __all__ = ["LineBuffer"]
 
@@ -96,6 +96,7 @@ class LineBuffer(wiring.Component):
         # written, and `following` is never the column written in the same cycle (length >= 2).
         with m.If(self.en):
             m.d.sync += rd_data.eq(read_value(read, wr))
+        assert_no_collision(m, platform, read, wr, self.en)
         m.d.comb += [
             read.addr.eq(following),
             self.o.eq(rd_data),

@@ -2,14 +2,15 @@
 
 from types import SimpleNamespace
 
-from amaranth.hdl import Cat, Module, Mux, Shape, Signal
+from amaranth.hdl import Assert, Cat, Module, Mux, Shape, Signal
 from amaranth.lib import data, memory, stream, wiring
 from amaranth.lib.wiring import In, Out
 
 from .admission import CAMERA_FLAGS, FRAME_BITS, FrameAdmission
 from .config import require_config
+from .formal import states
 from .frame_store import FrameStore, word_layout
-from .memories import NO_COLLISIONS, read_value
+from .memories import NO_COLLISIONS, assert_no_collision, read_value
 from .raster import input_layout, raster_signature, segment_layout
 from .schedule import (
     INPUT_STAGES,
@@ -262,7 +263,7 @@ class Matcher(wiring.Component):
         m.submodules.admission = admission = FrameAdmission(c)
 
         # What the parts below share.
-        s = SimpleNamespace()
+        s = SimpleNamespace(platform=platform)
         # The group being matched; `groups` once the frame's last block has gone (and after
         # reset), so that `go` needs no test of `running`.
         s.group = Signal(range(groups + 1), init=groups)
@@ -357,6 +358,9 @@ class Matcher(wiring.Component):
             in_flight.eq(in_flight + admitted - s.finished - gone),
             to_match.eq(to_match + admitted - s.start - gone),
         ]
+        if states(s.platform, "counters"):   # at most two frames in flight, one without overlap
+            m.d.comb += [Assert(in_flight <= (2 if overlap else 1), "too many frames in flight"),
+                         Assert(to_match <= in_flight, "to_match beyond in_flight")]
 
         # The numbers of the frames in flight: admitted and waiting (`queued`), matched, on
         # `o`.
@@ -607,6 +611,7 @@ class Matcher(wiring.Component):
         m.d.comb += shown.eq(word.as_value().word_select(word_lane, pixel.size))
         with m.If(read_now):
             m.d.sync += bank_data.eq(read_value(bank_read, bank_write))
+        assert_no_collision(m, s.platform, bank_read, bank_write, read_now)
         with m.If(advance):
             m.d.sync += [
                 read_valid.eq(has_next),

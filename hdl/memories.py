@@ -13,11 +13,16 @@ simulators return the old word on a collision, as the emulation did. With
 :data:`poison_collisions` set (the tests do, ``tests/test_collisions.py``), a register that
 takes a colliding read takes the word inverted instead, so that any collision whose data is
 used shows in the outputs, which are compared with the model's.
+
+Elaborated for a formal check, every such read also states the premise as an
+assertion (:func:`assert_no_collision`), which SymbiYosys proves (``tests/test_formal.py``).
 """
 
-from amaranth.hdl import Mux, Value
+from amaranth.hdl import Assert, Mux, Value
 
-__all__ = ["NO_COLLISIONS", "poison_collisions", "read_value"]
+from .formal import states
+
+__all__ = ["NO_COLLISIONS", "assert_no_collision", "poison_collisions", "read_value"]
 
 #: The attributes of a memory whose reads never collide with its writes.
 NO_COLLISIONS = {"no_rw_check": 1}
@@ -35,3 +40,13 @@ def read_value(read_port, write_port):
         return data
     collides = (write_port.en != 0) & (write_port.addr == read_port.addr)
     return Mux(collides, ~data, data)
+
+
+def assert_no_collision(m, platform, read_port, write_port, used):
+    """For a formal check of the ``collisions`` family (:func:`~.formal.states`) only: assert
+    that ``read_port`` does not read the word ``write_port`` writes in any cycle in which the
+    read's data is ``used`` (taken into its register) — the premise of
+    :data:`NO_COLLISIONS`."""
+    if states(platform, "collisions"):
+        collides = (write_port.en != 0) & (write_port.addr == read_port.addr)
+        m.d.comb += Assert(~(used & collides), "a used read collides with a write")

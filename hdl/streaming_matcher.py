@@ -11,12 +11,13 @@ the model's (:func:`trinocular.sim.model.match`, or with the ``support`` pixel r
 
 from types import SimpleNamespace
 
-from amaranth.hdl import Cat, Const, Module, Mux, Signal
+from amaranth.hdl import Assert, Cat, Const, Module, Mux, Signal
 from amaranth.lib import data, fifo, wiring
 from amaranth.lib.wiring import Out
 
 from .admission import gather_starts
 from .config import require_config
+from .formal import states
 from .matcher import FRAME_BITS, matcher_members
 from .pixel_rule import SUPPORT_STAGES, found, hit_leaves, support_leaves, tree, tree_stages
 from .post_filter import max_cycles_to_done, readout_cycles
@@ -245,7 +246,7 @@ class StreamingMatcher(wiring.Component):
         m.d.comb += en.eq(~out_valid | self.o.ready)
 
         queues, abandoned = self._framers(m)
-        join = self._join(m, queues, abandoned, en)
+        join = self._join(m, queues, abandoned, en, platform)
 
         # The position the join takes waits in a register (the FIFOs' block RAM outputs are
         # slow), with its frame's first and last flags.
@@ -451,7 +452,7 @@ class StreamingMatcher(wiring.Component):
         m.d.sync += self.overflow.eq(lose)
         return queues, abandoned
 
-    def _join(self, m, queues, abandoned, en):
+    def _join(self, m, queues, abandoned, en, platform):
         """Positions of whole frames from the three FIFOs: a frame starts when all three
         heads are its ``first``; a camera whose frame ends early (an end marker, a later
         frame's entry, or nothing while another FIFO is nearly full) gives empty pixels for
@@ -465,6 +466,9 @@ class StreamingMatcher(wiring.Component):
         buffers = {c: _head_buffer(m, q, c, self._entry) for c, q in queues.items()}
         heads = {c: buffer.head for c, buffer in buffers.items()}
         rdy = {c: buffer.valid for c, buffer in buffers.items()}
+        if states(platform, "counters"):     # a head buffer holds two entries at most
+            m.d.comb += [Assert(b.count <= 2, f"{c} head buffer count")
+                         for c, b in buffers.items()]
 
         def older(a, b):                  # frame a began before frame b (numbers wrap)
             return (a - b)[FRAME_BITS - 1]
@@ -559,4 +563,4 @@ def _head_buffer(m, queue, name, layout):
     m.d.sync += count.eq(count + incoming - pop)
     head = Signal(layout, name=f"{name}_head")
     m.d.comb += head.eq(Mux(read, slots[1], slots[0]))
-    return SimpleNamespace(head=head, valid=count != 0, pop=pop)
+    return SimpleNamespace(head=head, valid=count != 0, pop=pop, count=count)

@@ -1,0 +1,153 @@
+"""Formal properties, proven with SymbiYosys and Boolector (``pytest -m formal``).
+
+Proofs by k-induction hold in every reachable state: the memories' no-collision premise
+(``hdl/memories.py``), the stream rules on ``o``, counters in range. Where a property needs the
+whole schedule to be inductive (the paper matcher's frame-store reads, its frames in flight),
+it is checked by bounded model checking from reset, and a cover run shows that a result
+leaves within that bound. A mutated design fails each kind of
+check, with a counterexample.
+"""
+
+import importlib.util
+import inspect
+
+import pytest
+
+from trinocular.hdl import line_buffer, matcher, result_line, streaming_matcher
+from trinocular.hdl.config import StereoConfig
+from trinocular.hdl.line_buffer import LineBuffer
+from trinocular.hdl.matcher import Matcher
+from trinocular.hdl.result_line import ResultLine
+from trinocular.hdl.streaming_matcher import StreamingMatcher
+from trinocular.sim.flows.formal import StreamRules, check
+from trinocular.sim.result import InputError
+
+pytestmark = pytest.mark.formal
+
+#: The smallest frames the configuration allows around the properties (8 × 8, Dmax 2): a frame
+#: is 64 pixels, so bounded checks reach whole frames.
+TINY = StereoConfig.preset("paper", width=8, height=8, lanes=4, max_disparity=2,
+                         max_camera_skew=8)
+TINY_STREAMING = TINY.replace(matcher="streaming")
+TINY_KEEP_UP = TINY.replace(parallel_disparities=3, overlap_frames=True)
+
+#: Cycles of the bounded checks of the paper matcher from reset: within them a frame (cut
+#: short) is taken, matched and leaves on `o` (the cover check below shows it), and the next is
+#: taken. (Each cycle more costs more than the last: 85 took six minutes.)
+BOUND = 40
+
+
+def assert_proven(result):
+    assert result.passed, result.summary
+    if result.mode == "prove":
+        assert "successful proof by k-induction" in result.summary, result.summary
+
+
+def mutant(module, old, new):
+    """``module`` with the one occurrence of ``old`` in its source replaced by ``new``, loaded
+    as a new module of the same package (its relative imports resolve as the original's)."""
+    source = inspect.getsource(module)
+    assert source.count(old) == 1, f"{old!r} in {module.__name__}"
+    spec = importlib.util.spec_from_loader(f"{module.__name__}_mutant", loader=None)
+    mutated = importlib.util.module_from_spec(spec)
+    mutated.__package__ = module.__package__
+    exec(compile(source.replace(old, new), module.__file__, "exec"), mutated.__dict__)
+    return mutated
+
+
+@pytest.mark.parametrize("length, lines", [(2, 1), (5, 2), (7, 4)])
+def test_line_buffer_reads_never_collide_with_writes(length, lines, tmp_path):
+    assert_proven(check(LineBuffer(2, length, lines), mode="prove", depth=4,
+                        properties=("collisions",), name="line_buffer", work_dir=tmp_path))
+
+
+def test_a_line_buffer_reading_the_column_it_writes_is_caught(tmp_path):
+    broken = mutant(line_buffer, "read.addr.eq(following)", "read.addr.eq(column)")
+    result = check(broken.LineBuffer(2, 5, 2), mode="prove", depth=4,
+                   properties=("collisions",), name="line_buffer_mutant", work_dir=tmp_path)
+    assert result.status == "fail"
+    assert "memories.py" in result.summary and result.trace.exists()
+
+
+@pytest.mark.parametrize("config", [TINY, TINY_KEEP_UP], ids=["paper", "keep_up"])
+def test_paper_matcher_o_keeps_the_stream_rules(config, tmp_path):
+    assert_proven(check(StreamRules(Matcher(config), "o"), mode="prove", depth=4,
+                        properties=(), name="matcher_o", work_dir=tmp_path))
+
+
+@pytest.mark.parametrize("config", [TINY_STREAMING, TINY_STREAMING.replace(pixel_rule="support")],
+                         ids=["paper", "support"])
+def test_streaming_matcher_o_keeps_the_stream_rules(config, tmp_path):
+    assert_proven(check(StreamRules(StreamingMatcher(config), "o"), mode="prove", depth=4,
+                        properties=(), name="streaming_o", work_dir=tmp_path))
+
+
+def test_a_result_line_that_moves_on_without_ready_is_caught(tmp_path):
+    broken = mutant(result_line, "with m.If(self.o.ready):\n                        m.d.sync += pc",
+                    "with m.If(1):\n                        m.d.sync += pc")
+    result = check(StreamRules(broken.ResultLine(TINY), "o"), mode="prove", depth=4,
+                   properties=(), name="result_line_mutant", work_dir=tmp_path)
+    assert result.status == "fail"
+    assert "flows/formal.py" in result.summary and result.trace.exists()
+
+
+def test_result_line_o_keeps_the_stream_rules(tmp_path):
+    assert_proven(check(StreamRules(ResultLine(TINY), "o"), mode="prove", depth=4,
+                        properties=(), name="result_line_o", work_dir=tmp_path))
+
+
+def test_streaming_matcher_head_buffers_hold_two_entries_at_most(tmp_path):
+    assert_proven(check(StreamingMatcher(TINY_STREAMING), mode="prove", depth=4,
+                        properties=("counters",), name="streaming_counters", work_dir=tmp_path))
+
+
+def test_a_head_buffer_reading_its_fifo_when_full_is_caught(tmp_path):
+    broken = mutant(streaming_matcher,
+                    "queue.r_en.eq(count != 2), incoming.eq(queue.r_rdy & (count != 2))",
+                    "queue.r_en.eq(1), incoming.eq(queue.r_rdy)")
+    result = check(broken.StreamingMatcher(TINY_STREAMING), mode="prove", depth=8,
+                   properties=("counters",), name="streaming_counters_mutant", work_dir=tmp_path)
+    assert result.status == "fail"
+    assert "streaming_matcher.py" in result.summary and result.trace.exists()
+
+
+@pytest.mark.parametrize("config", [TINY, TINY_KEEP_UP], ids=["paper", "keep_up"])
+def test_paper_matcher_frames_in_flight_stay_in_range_for_a_bound(config, tmp_path):
+    assert_proven(check(Matcher(config), mode="bmc", depth=BOUND, properties=("counters",),
+                        name="matcher_counters", work_dir=tmp_path))
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "found by this check: with overlap_frames, a frame cut short at its start is matched from "
+    "stale words while the next frame is written into them; its map is flagged (fault), but "
+    "the reads collide (docs/gateware.md, Formal properties)"))
+def test_keep_up_store_reads_never_collide_with_writes_for_a_bound(tmp_path):
+    assert_proven(check(Matcher(TINY_KEEP_UP), mode="bmc", depth=BOUND,
+                        properties=("collisions",), name="matcher_collisions", work_dir=tmp_path))
+
+
+@pytest.mark.parametrize("config", [TINY, TINY_KEEP_UP], ids=["paper", "keep_up"])
+def test_a_result_leaves_the_paper_matcher_within_the_bound(config, tmp_path):
+    result = check(StreamRules(Matcher(config), "o"), mode="cover", depth=BOUND,
+                   properties=(), name="matcher_cover", work_dir=tmp_path)
+    assert result.passed, result.summary
+    assert "reached cover statement" in result.summary
+
+
+def test_a_matcher_taking_frames_while_busy_is_caught(tmp_path):
+    broken = mutant(matcher, "self.ready.eq(s.idle & ~self.hold)", "self.ready.eq(~self.hold)")
+    result = check(broken.Matcher(TINY), mode="bmc", depth=BOUND, properties=("counters",),
+                   name="matcher_mutant", work_dir=tmp_path)
+    assert result.status == "fail"
+    assert "matcher.py" in result.summary
+
+
+def test_bad_checks_are_one_line_errors():
+    with pytest.raises(InputError, match="mode must be one of prove, bmc, cover"):
+        check(LineBuffer(2, 5), mode="induction")
+    with pytest.raises(InputError, match="depth must be a positive number"):
+        check(LineBuffer(2, 5), depth=0)
+    with pytest.raises(InputError, match="unknown property families"):
+        check(LineBuffer(2, 5), properties=("liveness",))
+    with pytest.raises(InputError, match="needs a wiring.Component"):
+        check(object())
