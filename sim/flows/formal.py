@@ -40,11 +40,11 @@ MODES = ("prove", "bmc", "cover")
 @dataclass(frozen=True)
 class FormalResult:
     """One SymbiYosys run: ``status`` (its verdict: ``"pass"``; ``"fail"``, a property broken
-    within ``depth`` cycles of reset; or ``"unknown"``, the induction did not close at
-    ``depth``), ``summary`` (its summary lines: what was proven, or which assertion failed and
-    where), ``trace`` (the counterexample or
-    cover trace, a VCD, if any), ``work`` (the folder; removed after a pass unless asked to
-    keep it) and the run's ``seconds``."""
+    within ``depth`` cycles of reset, or in ``cover`` mode a ``Cover`` not reached; or
+    ``"unknown"``, the induction did not close at ``depth``), ``summary`` (its summary lines:
+    what was proven, or which assertion failed and where), ``trace`` (the counterexample or
+    cover trace, a VCD, if any), ``work`` (the folder; removed after a pass unless asked to keep
+    it) and the run's ``seconds``."""
 
     name: str
     mode: str
