@@ -14,8 +14,10 @@ simulators return the old word on a collision, as the emulation did. With
 takes a colliding read takes the word inverted instead, so that any collision whose data is
 used shows in the outputs, which are compared with the model's.
 
-Elaborated for a formal check, every such read also states the premise as an
-assertion (:func:`assert_no_collision`), which SymbiYosys proves (``tests/test_formal.py``).
+Elaborated for a formal check, every such read also states the premise as an assertion
+(:func:`assert_no_collision`) for SymbiYosys (``tests/test_formal.py``): proven for the line
+buffers; the frame stores' is checked for a bound and fails in one case, a frame flagged
+anyway (docs/gateware.md, Formal properties).
 """
 
 from amaranth.hdl import Assert, Mux, Value
@@ -38,8 +40,7 @@ def read_value(read_port, write_port):
     data = Value.cast(read_port.data)
     if not poison_collisions:
         return data
-    collides = (write_port.en != 0) & (write_port.addr == read_port.addr)
-    return Mux(collides, ~data, data)
+    return Mux(_collides(read_port, write_port), ~data, data)
 
 
 def assert_no_collision(m, platform, read_port, write_port, used):
@@ -48,5 +49,10 @@ def assert_no_collision(m, platform, read_port, write_port, used):
     read's data is ``used`` (taken into its register) — the premise of
     :data:`NO_COLLISIONS`."""
     if states(platform, "collisions"):
-        collides = (write_port.en != 0) & (write_port.addr == read_port.addr)
-        m.d.comb += Assert(~(used & collides), "a used read collides with a write")
+        m.d.comb += Assert(~(used & _collides(read_port, write_port)),
+                           "a used read collides with a write")
+
+
+def _collides(read_port, write_port):
+    """``write_port`` writes, in this cycle, the address ``read_port`` reads."""
+    return (write_port.en != 0) & (write_port.addr == read_port.addr)
