@@ -93,9 +93,14 @@ STREAMING_TARGETS = [
 ]
 
 
+def _seed_figures(r):
+    """Each placement seed's Fmax of run ``r``, as ``"100.3, 99.7, …"``."""
+    return ", ".join(f"{f:.1f}" for f in r["fmax_by_seed"].values())
+
+
 def _streaming_row(name, r):
     c = r["config"]
-    seeds = ", ".join(f"{f:.1f}" for f in r["fmax_by_seed"].values())
+    seeds = _seed_figures(r)
     latency = r["cycles_per_frame"] - c["width"] * c["height"]
     rule = ", support rule" if c.get("pixel_rule") == "support" else ""
     return (f"| {name} | {c['width']}×{c['height']}, Dmax {c['max_disparity']}{rule} | "
@@ -154,8 +159,7 @@ def _fpga_row(name, r):
     overlap += ", half-pixel" if c.get("half_disparities") else ""
     overlap += ", geometry check" if c.get("min_object_height_m") is not None else ""
     seeds = r.get("fmax_by_seed", {})
-    seeds = (f"; seeds {', '.join(seeds)}: {', '.join(f'{f:.1f}' for f in seeds.values())}"
-             if len(seeds) > 1 else "")
+    seeds = f"; seeds {', '.join(seeds)}: {_seed_figures(r)}" if len(seeds) > 1 else ""
     return (f"| {name} | {c['width']}×{c['height']}, Dmax {c['max_disparity']}, "
             f"P = {c['parallel_disparities']}{overlap} | {r['device']} | "
             f"**{r['fmax_mhz']:.1f}** "
@@ -226,7 +230,7 @@ def write_report(results, out):
             "tests/test_core.py shows both sides of it in simulation at 32×24 and 64×32, not "
             "at 256×256 (the Verilator harness runs one frame), and the Fmax margin is thin "
             f"(nextpnr seeds {', '.join(map(str, KEEP_UP_SEEDS))}: "
-            f"{', '.join(f'{f:.1f}' for f in k['fmax_by_seed'].values())} MHz). More than 8 "
+            f"{_seed_figures(k)} MHz). More than 8 "
             "disparities a cycle needs "
             "another schedule: each disparity reads the left and right stores through a port "
             f"of its own, so they are replicated P times ({k['block_rams']} block RAMs at "

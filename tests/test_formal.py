@@ -24,8 +24,9 @@ from trinocular.sim.result import InputError
 
 pytestmark = pytest.mark.formal
 
-#: The smallest frames the configuration allows around the properties (8 × 8, Dmax 2): a frame
-#: is 64 pixels, so bounded checks reach whole frames.
+#: The smallest frames the configuration allows around the properties (8 × 8, Dmax 2), the
+#: cameras up to a row apart: a frame is 64 pixels (a bounded check of 40 cycles sees frames
+#: cut short, not whole ones).
 TINY = StereoConfig.preset("paper", width=8, height=8, lanes=4, max_disparity=2,
                          max_camera_skew=8)
 TINY_STREAMING = TINY.replace(matcher="streaming")
