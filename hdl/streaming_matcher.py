@@ -46,8 +46,8 @@ def entry_layout(config):
 COMPLETE_BITS = 3
 
 #: Cycles from the last of the three cameras sending a pixel to the join taking it: the
-#: FIFO's two and its head buffer's one.
-TAKE_CYCLES = 3
+#: FIFO's two and its head buffer's two (the landing register, then the head).
+TAKE_CYCLES = 4
 
 
 def step_offsets(config, step):
@@ -67,7 +67,7 @@ def alignment_depth(config):
     A camera may start up to ``max_camera_skew`` cycles after the earliest (a frame that one
     starts later is abandoned): the pixels the others send meanwhile, and in the
     :data:`TAKE_CYCLES` a pixel takes from a camera to the join, fit (the head buffer after
-    the FIFO holds two more). The rest is the budget of back-pressure on
+    the FIFO holds three more). The rest is the budget of back-pressure on
     ``o``: in the core, the post filter holds the next frame's map for ``busy`` cycles after a
     frame (frames back to back pass whole), and ``o`` may be held off ``W`` cycles more
     beyond what the cameras' own gaps give back. A camera with nothing while another's FIFO
@@ -150,18 +150,19 @@ class StreamingMatcher(wiring.Component):
 
     **Latency and throughput.** One pixel per clock. A pixel's result is on ``o``
     :attr:`latency` cycles after the pixel ``delay`` positions after it (or the empty position
-    that stands for it) was taken, with ``o`` ready; a pixel is taken :data:`TAKE_CYCLES` (3)
+    that stands for it) was taken, with ``o`` ready; a pixel is taken :data:`TAKE_CYCLES` (4)
     cycles after the last of the three cameras sent it (the FIFO and its head buffer). With
-    the cameras in step and no gaps, a pixel's result is on ``o`` ``3 + delay + latency``
+    the cameras in step and no gaps, a pixel's result is on ``o`` ``4 + delay + latency``
     cycles after it was sent.
 
-    **Back-pressure.** ``o`` may be held off: the whole pipeline waits, and the cameras' pixels
-    wait in the FIFOs. A camera pixel that finds its FIFO full is lost and ``overflow`` pulses;
-    no camera writes the rest of that frame (end markers follow when there is room), which
-    leaves ``o`` whole and spoilt, nor any of the next frame that starts, which is not taken
-    (the FIFOs drain meanwhile); the frames after it are exact. Within
-    :func:`alignment_depth`, ``o`` may be held off for a row's worth of cycles beyond the
-    cameras' gaps and skew.
+    **Back-pressure.** ``o`` may be held off: the whole pipeline waits (from the next cycle:
+    its enable is a register, and the result made meanwhile waits in a skid register beside
+    ``o``'s), and the cameras' pixels wait in the FIFOs. A camera pixel that finds its FIFO
+    full is lost and ``overflow`` pulses; no camera writes the rest of that frame (end
+    markers follow when there is room), which leaves ``o`` whole and spoilt, nor any of the
+    next frame that starts, which is not taken (the FIFOs drain meanwhile); the frames after
+    it are exact. Within :func:`alignment_depth`, ``o`` may be held off for a row's worth of
+    cycles beyond the cameras' gaps and skew.
 
     Parameters
     ----------
@@ -240,10 +241,13 @@ class StreamingMatcher(wiring.Component):
         a_max = max(a for a, _ in steps)
         b_max = max(b for _, b in steps)
 
-        # The pipeline moves when its output register is empty or being taken.
+        # The pipeline moves unless a result waits in the skid register beside the output
+        # register: its enable comes from a flip-flop, not from `o.ready` (which goes to
+        # every stage of the pipeline and to the FIFOs' reads).
         out_valid = Signal()
+        skid_valid = Signal()
         en = Signal()
-        m.d.comb += en.eq(~out_valid | self.o.ready)
+        m.d.comb += en.eq(~skid_valid)
 
         queues, abandoned = self._framers(m)
         join = self._join(m, queues, abandoned, en, platform)
@@ -291,25 +295,30 @@ class StreamingMatcher(wiring.Component):
 
         # The matched pixel is at age `delay`. Its column, and thermometer masks of the
         # offsets that stay in its row, follow it: on an advance the pixel at age delay − 1
-        # becomes the matched one.
+        # becomes the matched one. Whether it is a row's first or last pixel is kept in
+        # registers too (the gates read them: a comparison of the column would come first).
         column = Signal(range(config.width))
         low = Signal(a_max + 1)       # bit a: x − a ≥ 0
         high = Signal(b_max + 1)      # bit b: x + b ≤ W − 1
+        at_start = Signal(init=1)                        # x = 0
+        at_end = Signal(init=config.width == 1)          # x = W − 1
         high_at_zero = (1 << min(b_max + 1, config.width)) - 1
         with m.If(advance & real[delay - 1]):
-            with m.If(first[delay - 1] | (column == config.width - 1)):
-                m.d.sync += [column.eq(0), low.eq(1), high.eq(high_at_zero)]
+            with m.If(first[delay - 1] | at_end):
+                m.d.sync += [column.eq(0), low.eq(1), high.eq(high_at_zero),
+                             at_start.eq(1), at_end.eq(config.width == 1)]
             with m.Else():
                 shrink = column + 1 + b_max > config.width - 1
                 m.d.sync += [column.eq(column + 1),
                              low.eq(Cat(Const(1, 1), low[:-1]) if a_max else 1),
-                             high.eq(Mux(shrink, high >> 1, high))]
+                             high.eq(Mux(shrink, high >> 1, high)),
+                             at_start.eq(0), at_end.eq(column == config.width - 2)]
 
         # --- the AND3 gates: every step, both polarities, in one cycle (§4.3) ---
         def bits(tap):
             return Cat(tap.pos, tap.neg)
-        beside = (Mux(column != 0, bits(center[delay + 1]), 0),      # C(x − 1), in the row
-                  Mux(column != config.width - 1, bits(center[delay - 1]), 0))   # C(x + 1)
+        beside = (Mux(at_start, 0, bits(center[delay + 1])),      # C(x − 1), in the row
+                  Mux(at_end, 0, bits(center[delay - 1])))        # C(x + 1)
         widened = bits(center[delay]) | beside[0] | beside[1]
         # Per step, the polarities that hit (two bits), masked to the row.
         pairs = [bits(right[delay + a]) & widened & bits(left[delay - b]) &
@@ -323,10 +332,10 @@ class StreamingMatcher(wiring.Component):
         # --- registered hits, then the tree (§4.3: the nearest wins; or the best support) ---
         if config.pixel_rule == "support":
             leaves, stage_valid, stage_first, pipeline_valid = support_leaves(
-                config, m, en, pairs, fresh, first[delay], column == 0,
+                config, m, en, pairs, fresh, first[delay], at_start,
                 [(right[delay + a].magnitude, left[delay - b].magnitude) for a, b in steps],
-                [(center[delay + 1], column != 0), (center[delay], 1),
-                 (center[delay - 1], column != config.width - 1)])
+                [(center[delay + 1], ~at_start), (center[delay], 1),
+                 (center[delay - 1], ~at_end)])
         else:
             leaves, stage_valid, stage_first = hit_leaves(config, m, en, pairs, fresh,
                                                            first[delay])
@@ -336,20 +345,27 @@ class StreamingMatcher(wiring.Component):
         pipeline_valid += stages
         match = found(config, result)
 
-        # --- the output register ---
-        with m.If(en):
-            m.d.sync += [out_valid.eq(stage_valid),
-                         self.o.payload.disparity.eq(result.step),
-                         self.o.payload.match.eq(match),
-                         self.o.payload.multi.eq(result.multi),
-                         self.o.payload.first.eq(stage_first)]
+        # --- the output register, and the skid register for a result made while `o` is
+        # held off (the cycle `o.ready` falls, the pipeline still moves) ---
+        made = Signal.like(self.o.payload)
+        skid = Signal.like(self.o.payload)
+        m.d.comb += [made.disparity.eq(result.step), made.match.eq(match),
+                     made.multi.eq(result.multi), made.first.eq(stage_first)]
+        free = ~out_valid | self.o.ready          # the output register may be loaded
+        with m.If(free & skid_valid):
+            m.d.sync += [self.o.payload.eq(skid), out_valid.eq(1), skid_valid.eq(0)]
+        with m.Elif(free):
+            m.d.sync += [self.o.payload.eq(made), out_valid.eq(stage_valid)]
+        with m.Elif(en & stage_valid):
+            m.d.sync += [skid.eq(made), skid_valid.eq(1)]
         m.d.comb += self.o.valid.eq(out_valid)
 
         # --- frame numbers and faults, carried from the join to `o` ---
         # A frame's first result reaches `o` long before the join starts the next frame (a
         # frame is longer than the pipeline), so one register carries each down.
         m.d.comb += [self.ready.eq(1), self.busy.eq(advance)]
-        with m.If(en & stage_valid & stage_first):      # with the first result on `o`
+        # With the first result on `o` (the join waits while it is in the skid register).
+        with m.If(free & Mux(skid_valid, skid.first, stage_valid & stage_first)):
             m.d.sync += self.frame.eq(join.number)
         spoilt_last = Signal()       # the frame whose last position the join took last
         done_taking = Signal()       # the frame on `o` has all its positions taken
@@ -359,7 +375,7 @@ class StreamingMatcher(wiring.Component):
             m.d.sync += done_taking.eq(0)
         m.d.comb += self.fault.eq(Mux(done_taking, spoilt_last, join.spoilt))
 
-        stages_empty = ~Cat(held, fresh, *pipeline_valid, out_valid).any()
+        stages_empty = ~Cat(held, fresh, *pipeline_valid, skid_valid, out_valid).any()
         fifos_empty = Cat(*(q.level == 0 for q in queues.values())).all()
         m.d.comb += self.idle.eq(fifos_empty & join.empty & stages_empty & ~join.in_frame &
                                  between & (to_flush == 0))
@@ -463,22 +479,27 @@ class StreamingMatcher(wiring.Component):
         config = self._config
         pixels = config.width * config.height
         depth = alignment_depth(config)
-        buffers = {c: _head_buffer(m, q, c, self._entry) for c, q in queues.items()}
+        in_frame = Signal()
+        number = Signal(FRAME_BITS)       # of the frame being taken
+        go = Signal()
+        restart = go & ~in_frame          # the join begins a frame: the centre head's
+        centre_tag = Signal(FRAME_BITS)
+        buffers = {c: _head_buffer(m, q, c, self._entry, number, restart, centre_tag)
+                   for c, q in queues.items()}
         heads = {c: buffer.head for c, buffer in buffers.items()}
         rdy = {c: buffer.valid for c, buffer in buffers.items()}
-        if states(platform, "counters"):     # a head buffer holds two entries at most
-            m.d.comb += [Assert(b.count <= 2, f"{c} head buffer count")
-                         for c, b in buffers.items()]
+        m.d.comb += centre_tag.eq(heads["center"].tag)
+        if states(platform, "counters"):     # a head buffer loses no entry
+            for c, b in buffers.items():
+                m.d.comb += [Assert(b.count <= 2, f"{c} head buffer count"),
+                             Assert(~b.overwrites, f"{c} landing register overwritten")]
 
         def older(a, b):                  # frame a began before frame b (numbers wrap)
             return (a - b)[FRAME_BITS - 1]
 
-        in_frame = Signal()
-        number = Signal(FRAME_BITS)       # of the frame being taken
         position = Signal(range(pixels))  # of the next position, in frame
         spoilt = Signal()
         pad = {c: Signal(name=f"{c}_pad") for c in CAMERAS}   # gives empty pixels
-        go = Signal()
 
         # Between frames: a frame starts when the three heads are its `first`s. A head that
         # is not a `first`, or the `first` of an abandoned frame or of one older than another
@@ -506,10 +527,10 @@ class StreamingMatcher(wiring.Component):
         supply, edges, pops, ends = {}, {}, {}, []
         for c in CAMERAS:
             x = heads[c]
-            ours = x.tag == number
+            ours = buffers[c].ours
             pixel = rdy[c] & ours & ~x.end & ~x.first
             over = rdy[c] & ~(ours & ~x.end & ~x.first)
-            starved = (~rdy[c] & drained[c] &
+            starved = (~rdy[c] & ~buffers[c].landed & drained[c] &
                        Cat(*(nearly_full[o] for o in CAMERAS if o != c)).any())
             empty = Signal(name=f"{c}_empty")         # an empty pixel for this position
             m.d.comb += empty.eq(pad[c] | over | starved)
@@ -529,7 +550,7 @@ class StreamingMatcher(wiring.Component):
         spoils = in_frame & Cat(*ends).any()
         with m.If(go):
             with m.If(~in_frame):
-                m.d.sync += [in_frame.eq(1), number.eq(heads["center"].tag), position.eq(1),
+                m.d.sync += [in_frame.eq(1), number.eq(centre_tag), position.eq(1),
                              spoilt.eq(0)]
                 m.d.sync += [p.eq(0) for p in pad.values()]
             with m.Else():
@@ -538,29 +559,54 @@ class StreamingMatcher(wiring.Component):
                     m.d.sync += in_frame.eq(0)
         return SimpleNamespace(go=go, starts=~in_frame, last=last, edges=edges, number=number,
                                spoilt=spoilt | spoils, in_frame=in_frame,
-                               empty=~Cat(*rdy.values()).any())
+                               empty=~Cat(*rdy.values(),
+                                          *(b.landed for b in buffers.values())).any())
 
 
-def _head_buffer(m, queue, name, layout):
-    """Two entries after a FIFO, so that the join reads registers (not the block RAM's slow
-    output, which goes into a register with nothing in between) and the FIFO's read enable
-    comes from a register. Returns a namespace: ``head`` and ``valid`` (the oldest entry),
-    ``pop`` (to drive: the join takes it)."""
+def _head_buffer(m, queue, name, layout, number, restart, restart_tag):
+    """Three entries after a FIFO, so that the join reads registers and the FIFO's read
+    enable comes from registers: the block RAM's output, whose clock-to-out is slow, goes
+    into a landing register with nothing in between; from there entries move up to the head
+    and the second register, each with ``ours`` (its tag is ``number``, the frame the join
+    takes), compared on the way and again from the registers on a ``restart`` (the join
+    begins the frame ``restart_tag``). Returns a namespace: ``head``, ``ours`` and ``valid``
+    (the oldest entry), ``landed`` (an entry in the landing register), ``count`` (in the
+    head and second registers), ``overwrites`` (an entry lands on one that stays: never),
+    ``pop`` (to drive: the join takes the head)."""
+    landing = Signal(layout, name=f"{name}_landing")
+    landed = Signal(name=f"{name}_landed")
+    slots = [Signal(layout, name=f"{name}_head"), Signal(layout, name=f"{name}_second")]
+    ours = [Signal(name=f"{name}_ours"), Signal(name=f"{name}_second_ours")]
     count = Signal(range(3), name=f"{name}_buffered")
-    slots = [Signal(layout, name=f"{name}_slot_{k}") for k in range(2)]
-    written = Signal(name=f"{name}_written")     # the slot the next entry goes to
-    read = Signal(name=f"{name}_read")           # the slot of the head
     pop = Signal(name=f"{name}_pop")
     incoming = Signal(name=f"{name}_incoming")
-    m.d.comb += [queue.r_en.eq(count != 2), incoming.eq(queue.r_rdy & (count != 2))]
+    moves = Signal(name=f"{name}_moves")
+    # The landing register is free, or its entry moves up, whatever the join does.
+    m.d.comb += [queue.r_en.eq(~landed | (count != 2)),
+                 incoming.eq(queue.r_rdy & queue.r_en),
+                 moves.eq(landed & ((count != 2) | pop))]
     with m.If(incoming):
-        m.d.sync += written.eq(~written)
-        for k, slot in enumerate(slots):
-            with m.If(written == k):
-                m.d.sync += slot.eq(queue.r_data)
+        m.d.sync += [landing.eq(queue.r_data), landed.eq(1)]
+    with m.Elif(moves):
+        m.d.sync += landed.eq(0)
+
+    def our(tag):                 # of the frame the join takes from the next cycle
+        return Mux(restart, tag == restart_tag, tag == number)
+    kept = [our(slot.tag) for slot in slots]       # an entry staying in its register
+    arriving = our(landing.tag)
+    # The slot the landing entry moves to: the first free one after a pop.
     with m.If(pop):
-        m.d.sync += read.eq(~read)
-    m.d.sync += count.eq(count + incoming - pop)
-    head = Signal(layout, name=f"{name}_head")
-    m.d.comb += head.eq(Mux(read, slots[1], slots[0]))
-    return SimpleNamespace(head=head, valid=count != 0, pop=pop, count=count)
+        m.d.sync += [slots[0].eq(slots[1]), ours[0].eq(kept[1])]
+        with m.If(moves & (count == 1)):
+            m.d.sync += [slots[0].eq(landing), ours[0].eq(arriving)]
+        with m.If(moves & (count == 2)):
+            m.d.sync += [slots[1].eq(landing), ours[1].eq(arriving)]
+    with m.Else():
+        m.d.sync += [ours[0].eq(kept[0]), ours[1].eq(kept[1])]
+        with m.If(moves & (count == 0)):
+            m.d.sync += [slots[0].eq(landing), ours[0].eq(arriving)]
+        with m.If(moves & (count == 1)):
+            m.d.sync += [slots[1].eq(landing), ours[1].eq(arriving)]
+    m.d.sync += count.eq(count + moves - pop)
+    return SimpleNamespace(head=slots[0], ours=ours[0], valid=count != 0, landed=landed,
+                           pop=pop, count=count, overwrites=incoming & landed & ~moves)

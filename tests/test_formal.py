@@ -97,15 +97,14 @@ def test_result_line_o_keeps_the_stream_rules(tmp_path):
                         properties=(), name="result_line_o", work_dir=tmp_path))
 
 
-def test_streaming_matcher_head_buffers_hold_two_entries_at_most(tmp_path):
+def test_streaming_matcher_head_buffers_lose_no_entry(tmp_path):
     assert_proven(check(StreamingMatcher(TINY_STREAMING), mode="prove", depth=4,
                         properties=("counters",), name="streaming_counters", work_dir=tmp_path))
 
 
 def test_a_head_buffer_reading_its_fifo_when_full_is_caught(tmp_path):
     broken = mutant(streaming_matcher,
-                    "queue.r_en.eq(count != 2), incoming.eq(queue.r_rdy & (count != 2))",
-                    "queue.r_en.eq(1), incoming.eq(queue.r_rdy)")
+                    "queue.r_en.eq(~landed | (count != 2))", "queue.r_en.eq(1)")
     result = check(broken.StreamingMatcher(TINY_STREAMING), mode="prove", depth=8,
                    properties=("counters",), name="streaming_counters_mutant", work_dir=tmp_path)
     assert result.status == "fail"

@@ -316,5 +316,5 @@ def test_full_frame_of_the_streaming_matcher_equals_the_model():
     assert result.found and abs(result.nearest_disparity - 9.6) <= 1
     plain = verilated.run(streaming, *images, quiet=True)
     assert plain["map_cycles"] == StereoCore(streaming).map_cycles_per_frame
-    # W · H, the extractors' 3W + 11 and the unit's 3 + Dmax + latency: 66 422 at 256 x 256.
+    # W · H, the extractors' 3W + 11 and the unit's 4 + Dmax + latency: 66 423 at 256 x 256.
     assert plain["map_cycles"] < 1.02 * streaming.width * streaming.height
