@@ -8,7 +8,9 @@
 # front, as the board top's camera ports have). Every other port is synchronous to clk; `rst`
 # is a synchronous reset. Inputs may use 40 % of the period outside the core and outputs leave
 # 40 % to the logic they drive, so a block placed beside the core meets timing without
-# retiming; tighten or relax io_budget to the neighbours you have.
+# retiming; tighten or relax io_budget to the neighbours you have. Every output leaves from a
+# flip-flop (no path runs from an input to an output without one: tests/test_netlist.py), so
+# each I/O path is one register-to-port or port-to-register path.
 
 set period 10.0          ;# ns: 100 MHz, the target `trinocular synth` reports against
 set io_budget 0.4        ;# fraction of the period spent outside the core on each I/O path

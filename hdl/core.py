@@ -113,13 +113,17 @@ class StereoCore(wiring.Component):
         ``valid``, ``nearest_disparity``, ``distance_cm`` and ``frame`` of the last good
         result, and ``age``: frames started since that frame.
     errors : Out(:data:`ERROR_LAYOUT`)
-        One-cycle pulses: ``short`` and ``stray`` per camera, ``skew``.
+        One-cycle pulses: ``short`` and ``stray`` per camera, ``skew``; the cycle after the
+        camera pixel (or the start) that shows the fault.
     ready : Out(1)
         The core will take the next frame that starts.
     frame : Out(8)
         Number of the frame taken (or about to be), counting the cameras' frames from 1; with
         ``overlap_frames``, of the frame whose map is on ``o`` (or was last), which is also
         the frame of ``result`` at ``done``.
+
+    Every output leaves from a flip-flop: no combinational path runs from an input to an
+    output (``tests/test_netlist.py``), and ``o.valid`` does not wait on ``o.ready``.
 
     From a frame's first pixel to its last pixel on ``o`` the core takes
     :attr:`map_cycles_per_frame` cycles (for cameras without gaps and ``o`` always ready), and
@@ -204,10 +208,11 @@ class StereoCore(wiring.Component):
             m.submodules[f"{camera}_features"] = extractor
             wiring.connect(m, wiring.flipped(getattr(self, camera)), extractor.i)
             wiring.connect(m, extractor.o, getattr(matcher, camera))
-            m.d.comb += [matcher.stray[camera].eq(extractor.stray),
-                         self.errors.short[camera].eq(extractor.short),
+            m.d.comb += matcher.stray[camera].eq(extractor.stray)
+            # Every output leaves from a flip-flop: the pulses a cycle after their cause.
+            m.d.sync += [self.errors.short[camera].eq(extractor.short),
                          self.errors.stray[camera].eq(extractor.stray)]
-        m.d.comb += self.errors.skew.eq(matcher.skew)
+        m.d.sync += self.errors.skew.eq(matcher.skew)
         m.submodules.matcher = matcher
         m.submodules.post_filter = post
         m.d.comb += [

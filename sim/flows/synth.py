@@ -30,7 +30,8 @@ from .tools import StepFailed, find_tool, prepare_tool, reporter, run_step
 
 __all__ = ["DEVICES", "PAPER_FRAMES_PER_SECOND", "PAPER_AND_GATES", "TRANSISTORS_PER_NAND2",
            "cycles_per_frame", "frame_period_cycles", "fpga_tools", "abc9_died", "synth_ecp5",
-           "and3_gates", "synthesize", "synthesize_asic", "report_text", "asic_report_text"]
+           "and3_gates", "synthesize", "synthesize_asic", "report_text", "asic_report_text",
+           "combinational_outputs"]
 
 #: ``--device`` name → nextpnr-ecp5 flags. CABGA381 is offered by every size (the ULX3S's).
 DEVICES = {
@@ -360,3 +361,25 @@ def asic_report_text(result):
                      f"{memory['bits']:7d} bits, {memory['read_ports']}R{memory['write_ports']}W"
                      f"  {memory['name']}")
     return lines
+
+
+def combinational_outputs(component, *, quiet=True):
+    """The output ports of ``component`` that an input port reaches through combinational
+    logic alone (no flip-flop on the way), sorted; ``[]`` when every output leaves from a
+    flip-flop.
+
+    Yosys reads the component's netlist, flattens it, maps its memories to flip-flops and
+    logic (so that an asynchronous read port counts as logic) and selects the output cone of
+    every input through combinational cells only (``select i:* %coe* o:* %i``)."""
+    say = reporter("netlist", quiet)
+    yosys = fpga_tools(say, "yosys")["yosys"]
+    with tempfile.TemporaryDirectory(prefix="trinocular-netlist-") as folder:
+        work = Path(folder)
+        (work / "top.il").write_text(rtlil.convert(component, name="top",
+                                                   ports=ports_of(component)))
+        run_step(say, "yosys combinational paths",
+                 [yosys, "-p", "read_rtlil top.il; hierarchy -top top; proc; flatten; "
+                  "memory_map; opt_clean; tee -q -o paths.txt select -list i:* %coe* o:* %i"],
+                 work, "yosys.log")
+        lines = (work / "paths.txt").read_text().split()
+    return sorted(line.removeprefix("top/") for line in lines)
