@@ -7,11 +7,14 @@ reference; the others run the gateware and must give the same maps.
 
 import sys
 
+import numpy as np
+
 from ..hdl.tables import distance_table
 from .model import CAMERAS, run_model, window_histogram
 from .result import SUPPORT_MAPS, StereoResult
 
-__all__ = ["BACKENDS", "GATEWARE_STAGES", "run_numpy", "run_amaranth", "run_verilator"]
+__all__ = ["BACKENDS", "GATEWARE_STAGES", "SEQUENCE_BLANKING_CYCLES", "run_numpy",
+           "run_amaranth", "run_verilator", "run_sequence"]
 
 #: Every stage of the pipeline, in order, as ``stages_in_gateware`` names them.
 GATEWARE_STAGES = ("gradient", "thinning", "segment_filter", "matcher", "post_filter")
@@ -73,10 +76,10 @@ def run_amaranth(config, left, center, right, *, vcd=None, gaps=0.0, stalls=0.0,
 
 def _from_frame(config, backend, frame):
     """A :class:`StereoResult` from a frame dict of
-    :func:`~trinocular.sim.gateware.core_runner.run_core` (with features)."""
+    :func:`~trinocular.sim.gateware.core_runner.run_core` or of a Verilator run (with
+    ``features``, the feature maps too)."""
     maps = {}
-    for camera in CAMERAS:
-        f = frame["features"][camera]
+    for camera, f in frame.get("features", {}).items():
         maps[f"gradient_{camera}"] = f["gradient"]
         for stage in ("edges", "segments"):
             for k, polarity in enumerate(("pos", "neg")):
@@ -89,7 +92,8 @@ def _from_frame(config, backend, frame):
         if name in frame:
             maps[name] = frame[name]
     r = frame["result"]
-    extra = {"stages_in_gateware": list(GATEWARE_STAGES), "cycles": frame["cycles"]}
+    extra = {"stages_in_gateware": list(GATEWARE_STAGES), "cycles": frame.get("cycles"),
+             "frame": frame["frame"]}
     return StereoResult(config=config, backend=backend, maps=maps,
                         nearest_step=r["nearest_disparity"], found=r["found"],
                         peak_count=r["peak_count"], distance_cm=r["distance_cm"],
@@ -110,6 +114,64 @@ def run_verilator(config, left, center, right, *, gaps=0.0, stalls=0.0, seed=0, 
     frame = verilated.run(config, left, center, right, gaps=gaps, stalls=stalls, seed=seed,
                           trace=trace, quiet=not progress)
     return _from_frame(config, "verilator", frame)
+
+
+#: Idle cycles the cameras of a whole-sequence run leave between frames beyond the core's
+#: frame period (``frame_period_cycles``): a little blanking, so that none comes early.
+SEQUENCE_BLANKING_CYCLES = 64
+
+
+def run_sequence(config, triplets, backend, *, progress=False):
+    """Run a whole sequence of triplets through a gateware backend in one simulation.
+
+    ``verilator``: the cameras run free, each beginning frame ``n`` in cycle ``n · T`` with
+    ``T`` the core's frame period (:func:`~trinocular.sim.flows.synth.frame_period_cycles`)
+    plus :data:`SEQUENCE_BLANKING_CYCLES` (``verilated.run_sequence``); ``amaranth``: the
+    cameras begin each frame together when the core is ready (``run_core``).
+
+    Returns ``(results, core)``: per triplet its :class:`StereoResult`, or None if the core
+    did not report it; ``core`` the run's figures: ``frames_reported``, ``frames_faulted``,
+    ``cycles`` (from the first cycle to the last ``done``) and ``frame_period_cycles`` (the
+    median cycles between consecutive ``done``s; None under two frames).
+    """
+    from .flows.synth import frame_period_cycles
+
+    if backend == "verilator":
+        from .gateware import verilated
+
+        period = frame_period_cycles(config) + SEQUENCE_BLANKING_CYCLES
+        pixels = config.width * config.height
+        slots = {camera: [verilated.CameraSlot(n * period, pixels)
+                          for n in range(len(triplets))] for camera in CAMERAS}
+        if progress:
+            print(f"verilator: {len(triplets)} frames in one simulation, a frame every "
+                  f"{period} cycles", file=sys.stderr, flush=True)
+        run = verilated.run_sequence(config, triplets, list(range(len(triplets))), slots,
+                                     store_maps=True, quiet=not progress)
+        frames = run["frames"]
+        indices = [frame["index"] for frame in frames]
+        start = min(c for cycles in run["began"].values() for c in cycles if c is not None)
+    elif backend == "amaranth":
+        from .gateware.core_runner import run_core
+
+        frames = run_core(config, list(triplets))
+        # Every frame is taken (the cameras wait for the core), in order; numbers wrap at 256.
+        indices = [k if frame["frame"] % 256 == (k + 1) % 256 else None
+                   for k, frame in enumerate(frames)]
+        start = 0
+    else:
+        raise ValueError(f"a whole-sequence run needs a gateware backend, not {backend!r}")
+    results = [None] * len(triplets)
+    for index, frame in zip(indices, frames):
+        if index is not None and index < len(results):
+            results[index] = _from_frame(config, backend, frame)
+    done = [frame["done_cycle"] for frame in frames]
+    core = {"frames_reported": len(frames),
+            "frames_faulted": sum(bool(frame["fault"]) for frame in frames),
+            "cycles": done[-1] - start + 1 if done else 0,
+            "frame_period_cycles": (int(np.median(np.diff(done))) if len(done) > 1
+                                    else None)}
+    return results, core
 
 
 #: Backend name → runner.

@@ -10,7 +10,7 @@ import json
 import sys
 from pathlib import Path
 
-from . import api
+from . import api, backends
 from .options import (
     Parser,
     add_backend_flag,
@@ -220,6 +220,7 @@ def cmd_track(args):
                          f"(0 to {sequence.count - 1})")
     wave = {k: options.pop(k) for k in ("vcd", "trace") if k in options and traced is not None}
     config = None
+    core = None
     bar = _progress(sequence.count or None, f"track ({args.backend})", "frame")
 
     def results():
@@ -231,14 +232,28 @@ def cmd_track(args):
                           **(wave if k == traced else {}))
             bar.update()
 
+    def whole_sequence():
+        # The gateware backends run the whole sequence in one simulation (a waveform of one
+        # frame, --trace-frame, runs frame by frame instead).
+        nonlocal config, core
+        triplets = list(sequence.triplets(notes=api.note))
+        if not triplets:
+            return []
+        config = api.config_for(triplets[0][1], **{**base, **config_overrides(args)})
+        found, core = backends.run_sequence(config, triplets, args.backend, progress=True)
+        bar.update(len(triplets))
+        return found
+
     try:
-        rows = follow(results(), params, truth=sequence.truth, fixed=args.filter == "fixed")
+        frames = (results() if args.backend == "numpy" or traced is not None
+                  else whole_sequence())
+        rows = follow(frames, params, truth=sequence.truth, fixed=args.filter == "fixed")
     finally:
         bar.close()
     what = "video" if isinstance(sequence, SequenceVideos) else "folder"
     with staged_folder(out, last="track.json") as stage:
         summary = write_track(stage, rows, config, params, backend=args.backend,
-                              source=sequence.path, tracker=args.filter)
+                              source=sequence.path, tracker=args.filter, core=core)
     print(f"trinocular track ({args.backend}, {args.filter} filter): {len(rows)} {what} "
           f"frames at {fps:g} frames/s, {config.width}x{config.height}, "
           f"Dmax {config.max_disparity}")

@@ -216,27 +216,57 @@ def test_full_frame_of_the_keep_up_configuration_equals_the_model():
     assert result.found
 
 
-def test_track_through_the_verilog_equals_the_model(full_build, tmp_path, capsys):
-    # A rendered approach, 256 x 256, tracked through the exported Verilog: every cell of
-    # track.csv as the numpy model's (whole frames: no fault).
+def track_both_ways(capsys, tmp_path, frames, *flags):
+    """track.csv (rows) of a rendered approach through the numpy model and through the
+    exported Verilog (one simulation of the whole sequence), and the latter's track.json."""
     import csv
 
     from helpers import call
     sequence = tmp_path / "approach"
-    status, _, err = call(capsys, "scene", "--sequence", "approach", "--frames", "4",
+    status, _, err = call(capsys, "scene", "--sequence", "approach", "--frames", str(frames),
                           "--distance", "25", "--closing-speed", "10", "--out", sequence)
     assert status == 0, err
     tables = {}
     for backend in ("numpy", "verilator"):
         status, _, err = call(capsys, "track", sequence, "--backend", backend, "--out",
-                              tmp_path / backend)
+                              tmp_path / backend, *flags)
         assert status == 0, err
         with open(tmp_path / backend / "track.csv", newline="") as f:
             tables[backend] = list(csv.DictReader(f))
+    assert "core" not in json.loads((tmp_path / "numpy" / "track.json").read_text())
+    return tables, json.loads((tmp_path / "verilator" / "track.json").read_text())
+
+
+def test_track_through_the_verilog_equals_the_model(tmp_path, capsys):
+    # A rendered approach, 256 x 256, tracked through the exported Verilog in one simulation
+    # (cameras free-running at the core's frame period): every cell of track.csv as the numpy
+    # model's (whole frames: no fault), and the simulation's figures in track.json.
+    from trinocular.sim.backends import SEQUENCE_BLANKING_CYCLES
+    from trinocular.sim.flows.synth import frame_period_cycles
+
+    tables, summary = track_both_ways(capsys, tmp_path, 4)
     assert tables["verilator"] == tables["numpy"]
     assert len(tables["numpy"]) == 4
     assert all(row["fault"] == "0" for row in tables["verilator"])
     assert sum(row["found"] == "1" for row in tables["verilator"]) >= 3
+    core = summary["core"]
+    assert (core["frames_reported"], core["frames_faulted"]) == (4, 0)
+    period = frame_period_cycles(FULL) + SEQUENCE_BLANKING_CYCLES
+    assert core["frame_period_cycles"] == pytest.approx(period, abs=2)
+    assert 3 * period < core["cycles"] < 5 * period
+
+
+def test_track_of_the_keep_up_configuration_keeps_up_with_the_cameras(tmp_path, capsys):
+    # The keep-up configuration (P = 8, frames overlapping) through the Verilog: 24 frames of
+    # 256 x 256 in one simulation, every one reported and as the model's, one every 1.02 W·H
+    # cycles or less.
+    tables, summary = track_both_ways(capsys, tmp_path, 24, "--preset", "paper",
+                                      "--parallel-disparities", "8", "--overlap-frames",
+                                      "true")
+    assert tables["verilator"] == tables["numpy"] and len(tables["numpy"]) == 24
+    core = summary["core"]
+    assert (core["frames_reported"], core["frames_faulted"]) == (24, 0)
+    assert core["frame_period_cycles"] <= 1.02 * 256 * 256
 
 
 @pytest.mark.parametrize("params, config", [

@@ -424,9 +424,11 @@ def _cell(value):
     return str(value)
 
 
-def write_track(out_dir, rows, config, params, *, backend, source, tracker="kalman"):
-    """Write ``track.csv``, ``track.png`` and, last, ``track.json`` (a summary) into
-    ``out_dir``; returns the summary."""
+def write_track(out_dir, rows, config, params, *, backend, source, tracker="kalman",
+                core=None):
+    """Write ``track.csv``, ``track.png`` and, last, ``track.json`` (a summary, with ``core``,
+    the figures of a whole-sequence simulation, if there was one) into ``out_dir``; returns
+    the summary."""
     from .pictures import track_picture
 
     out = Path(out_dir)
@@ -443,5 +445,7 @@ def write_track(out_dir, rows, config, params, *, backend, source, tracker="kalm
                "fault_frames": sum(r.fault for r in rows), "backend": backend,
                "filter": tracker,
                "params": asdict(params), "config": config.to_dict()}
+    if core is not None:
+        summary["core"] = core
     (out / "track.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary

@@ -20,16 +20,16 @@ from .stimulus import (
     simulate,
 )
 
-__all__ = ["run_core"]
+__all__ = ["run_core", "ERROR_BITS", "reported_pairs"]
 
 
 #: ``(name, bit)`` of every flag of :data:`~trinocular.hdl.core.ERROR_LAYOUT`.
-_ERROR_BITS = [(f"{kind}.{camera}" if camera else kind, ERROR_LAYOUT[kind].offset + k)
+ERROR_BITS = [(f"{kind}.{camera}" if camera else kind, ERROR_LAYOUT[kind].offset + k)
                for kind in ("short", "stray", "skew")
                for k, camera in enumerate(CAMERAS if kind != "skew" else [None])]
 
 
-def _reported(map_starts, done_at, resets):
+def reported_pairs(map_starts, done_at, resets):
     """``(frame, done)`` index pairs: the frames on ``o`` (first pixels at ``map_starts``)
     that reached their ``done`` (the first not yet paired after their start) with no reset
     in between, and that ``done``."""
@@ -84,7 +84,8 @@ def run_core(config, triplets, *, gaps=0.0, stalls=0.0, seed=0, wait_ready=True,
         ``result`` (a dict of the result fields), ``fault``, ``latest`` (a dict of
         :attr:`StereoCore.latest` after ``done``), ``cycles`` (from the frame's first pixel on
         any camera to ``done``), ``map_cycles`` (from the same to its last pixel on ``o``,
-        inclusive; both ``None`` with ``streams`` or ``resets``) and, with ``features``,
+        inclusive; both ``None`` with ``streams`` or ``resets``), ``done_cycle`` (the cycle of
+        its ``done``, counted from the simulation's first) and, with ``features``,
         ``features[camera]`` as in :func:`run_feature_extractors`.
     """
     for triplet in triplets:
@@ -175,7 +176,7 @@ def run_core(config, triplets, *, gaps=0.0, stalls=0.0, seed=0, wait_ready=True,
         async for _, _, done, transfer, errors, *starting in ctx.tick().sample(
                 core.done, core.o.valid & core.o.ready, core.errors.as_value(), *firsts):
             if events is not None and errors:
-                events.extend((clock[0], name) for name, bit in _ERROR_BITS if errors >> bit & 1)
+                events.extend((clock[0], name) for name, bit in ERROR_BITS if errors >> bit & 1)
             if reset is not None:
                 ctx.set(reset, clock[0] + 1 in resets)
             for camera, start in zip(CAMERAS, starting):
@@ -222,7 +223,7 @@ def run_core(config, triplets, *, gaps=0.0, stalls=0.0, seed=0, wait_ready=True,
              vcd=vcd, traces=traces)
 
     frames = []
-    for index_k, k in _reported(map_starts, done_at, resets):
+    for index_k, k in reported_pairs(map_starts, done_at, resets):
         number, raw = pixel_log[index_k]
         if len(raw) != pixels or k >= len(results):
             raise RuntimeError(f"frame {number} incomplete: {len(raw)} of {pixels} pixels")
@@ -232,6 +233,7 @@ def run_core(config, triplets, *, gaps=0.0, stalls=0.0, seed=0, wait_ready=True,
             config, number, maps_of(raw, config, layout), histograms[k], results[k],
             cycles=done_at[k] - started[index] if timing else None,
             map_cycles=map_ends[(k + 1) * pixels - 1] - started[index] + 1 if timing else None))
+        frames[-1]["done_cycle"] = done_at[k]
         if features:
             frames[-1]["features"] = {
                 camera: feature_frame({port: values[index * pixels:(index + 1) * pixels]

@@ -27,15 +27,21 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
-from amaranth.hdl import Elaboratable, Module, Signal
+from amaranth.hdl import Elaboratable, Module, Shape, Signal
 
-from ...hdl.core import CAMERAS, StereoCore, map_cycles_per_frame
+from ...hdl.core import CAMERAS, StereoCore, latest_layout, map_cycles_per_frame
 from ...hdl.matcher import match_layout
-from ...hdl.post_filter import histogram_layout, result_layout
+from ...hdl.post_filter import (
+    histogram_layout,
+    max_cycles_to_done,
+    readout_cycles,
+    result_layout,
+)
 from ..flows.export import ports_of, to_verilog
 from ..flows.tools import find_tool
 from ..result import SUPPORT_MAPS, InputError
 from . import waves
+from .core_runner import ERROR_BITS, reported_pairs
 from .stimulus import (
     FEATURE_PORTS,
     camera_gaps,
@@ -45,8 +51,9 @@ from .stimulus import (
     ready_pattern,
 )
 
-__all__ = ["Probe", "verilator_command", "build", "build_tracker", "run", "run_tracker",
-           "BuildError", "TOP", "TRACKER_TOP"]
+__all__ = ["Probe", "verilator_command", "build", "build_tracker", "build_sequence", "run",
+           "run_tracker", "run_sequence", "CameraSlot", "map_codes", "map_hash", "BuildError",
+           "TOP", "TRACKER_TOP"]
 
 #: Name of the Verilated top module.
 TOP = "trinocular_probe"
@@ -383,3 +390,209 @@ def run_tracker(config, params, inputs, *, gaps=0.0, seed=0, quiet=False):
     return [({name: read(payload) for name, read in readers.items()}, latency)
             for payload, latency in raw]
 
+
+
+#: The whole-sequence harness (many frames in one simulation), compiled against the probe.
+_SEQUENCE_HARNESS = "sequence_harness.cpp"
+#: FNV-1a (64 bits): the harness's hash of a map's pixel codes.
+_FNV_OFFSET, _FNV_PRIME, _MASK64 = 0xCBF29CE484222325, 0x100000001B3, (1 << 64) - 1
+
+
+@dataclass(frozen=True)
+class CameraSlot:
+    """When a camera begins a frame of a sequence (``start``: that cycle, or as soon as it is
+    through the frame before) and how many pixels it sends: ``W · H`` whole, fewer cut short,
+    more with stray pixels after it, 0 not at all."""
+
+    start: int
+    count: int
+
+
+def build_sequence(config, *, quiet=False):
+    """The whole-sequence harness binary for ``config``, cached as :func:`build`'s; returns
+    ``(path, built)``."""
+    def design():
+        probe = Probe(config)
+        return to_verilog(probe, TOP, ports=probe.ports())
+
+    return _build(config, design, TOP, _SEQUENCE_HARNESS, "core sequence", quiet=quiet)
+
+
+def map_codes(disparity, multi):
+    """The harness's pixel codes of a ``(disparity, multi)`` pair of maps (the model's:
+    disparity −1 where nothing matched): ``2 · (d + 1) + M`` where it matched, else ``M``."""
+    d = np.asarray(disparity, dtype=np.int64).ravel()
+    m = np.asarray(multi, dtype=np.int64).ravel()
+    return np.where(d >= 0, 2 * (d + 1) + m, m).astype(np.uint16)
+
+
+def map_hash(codes):
+    """The harness's FNV-1a hash of a map's pixel codes (low byte, then high byte, of each)."""
+    value = _FNV_OFFSET
+    for byte in np.asarray(codes, dtype="<u2").tobytes():
+        value = ((value ^ byte) * _FNV_PRIME) & _MASK64
+    return value
+
+
+def _codes_to_maps(codes, config):
+    codes = np.asarray(codes, dtype=np.int64)
+    shape = (config.height, config.width)
+    matched = codes >= 2
+    disparity = np.where(matched, codes // 2 - 1, -1).astype(np.int16).reshape(shape)
+    return disparity, (codes & 1).astype(bool).reshape(shape)
+
+
+def run_sequence(config, pool, frames, slots, *, gaps=0.0, stalls=0.0, seed=0, resets=(),
+                 store_maps=False, max_cycles=None, quiet=False):
+    """Run a whole sequence through the Verilated core in one simulation.
+
+    Parameters
+    ----------
+    pool : list of (left, center, right)
+        The distinct triplets (each frame sends one of them).
+    frames : list of int
+        The triplet of each frame, by its index in ``pool``.
+    slots : dict of camera name to list of :class:`CameraSlot`
+        Each camera's schedule, one slot per frame.
+    gaps, stalls, seed :
+        Idle cycles before each pixel (each camera its own pattern, the same every frame) and
+        back-pressure on the map stream, as :func:`run`.
+    resets : sequence of int
+        Cycles in which the core's reset is asserted.
+    store_maps : bool
+        Also return every map (else only its hash, :func:`map_hash`).
+
+    Returns
+    -------
+    dict
+        ``frames``: per frame the core reported (its map whole and its ``done`` after it, no
+        reset between), ``frame`` (its number), ``index`` (which of ``frames`` it is, by the
+        cameras' starts), ``map_hash``, ``disparity`` and ``multi``
+        (with ``store_maps``), ``histogram`` (None if a reset cut its read-out), ``result``,
+        ``fault``, ``latest``, ``done_cycle``, ``map_cycles`` (first and last cycle of its map
+        on ``o``); ``cycles`` (simulated), ``loop_seconds``, ``errors`` (pulses of each
+        :attr:`StereoCore.errors` flag), ``began`` (per camera, the cycle it began each
+        frame, None if it did not).
+    """
+    binary, _ = build_sequence(config, quiet=quiet)
+    pixels = config.width * config.height
+    bins = config.disparities
+    layout = match_layout(config)
+    count = len(frames)
+    if any(len(slots[camera]) != count for camera in CAMERAS):
+        raise ValueError(f"each camera needs a slot for each of the {count} frames")
+    if max_cycles is None:
+        latest_start = max(s.start for camera in CAMERAS for s in slots[camera])
+        max_cycles = latest_start + 40 * (pixels + map_cycles_per_frame(config)) + 10_000
+    quiet_cycles = (map_cycles_per_frame(config) + max_cycles_to_done(config) +
+                    readout_cycles(config) + 1_000)
+    images = np.stack([np.asarray(image, dtype=np.uint8).ravel()
+                       for triplet in pool for image in triplet])
+    gap_rows = np.stack([camera_gaps(pixels, gaps, seed, 0, k).astype(np.uint8)
+                         for k in range(3)])
+    stall = ready_pattern(stalls, seed)
+    fields = [(layout[name].offset, Shape.cast(layout[name].shape).width)
+              for name in ("disparity", "match", "multi", "first")]
+    with tempfile.TemporaryDirectory(prefix="trinocular-") as tmp:
+        tmp = Path(tmp)
+        with open(tmp / "in.bin", "wb") as f:
+            np.array([0x31535254, config.width, config.height, bins, len(pool), count,
+                      int(store_maps)], dtype="<u4").tofile(f)
+            np.array([max_cycles, quiet_cycles], dtype="<u8").tofile(f)
+            np.array(fields, dtype="<u4").tofile(f)
+            images.tofile(f)
+            gap_rows.tofile(f)
+            for k, triplet in enumerate(frames):
+                np.array([triplet], dtype="<u4").tofile(f)
+                for camera in CAMERAS:
+                    slot = slots[camera][k]
+                    np.array([slot.start], dtype="<u8").tofile(f)
+                    np.array([slot.count], dtype="<u4").tofile(f)
+            np.array([stall.size], dtype="<u4").tofile(f)
+            stall.tofile(f)
+            np.array([len(resets)], dtype="<u4").tofile(f)
+            np.array(sorted(resets), dtype="<u8").tofile(f)
+        proc = subprocess.run([str(binary), str(tmp / "in.bin"), str(tmp / "out.bin")],
+                              capture_output=True, text=True)
+        if proc.returncode != 0:
+            raise RuntimeError(f"Verilator sequence harness failed: {proc.stderr.strip()}")
+        raw = (tmp / "out.bin").read_bytes()
+    return _read_sequence(raw, config, count, store_maps, resets)
+
+
+def _schedule_index(number, first_cycle, began, resets):
+    """The frame of the schedule that a map numbered ``number`` (whose first pixel left in
+    ``first_cycle``) is of: frames are numbered by their starts from 1 after each reset (modulo
+    256), so it is the latest frame begun since the last reset before it whose ordinal there
+    has that number."""
+    epoch = max((r for r in resets if r < first_cycle), default=-1)
+    starts = sorted((min(c for c in cycles if c is not None), n)
+                    for n, cycles in enumerate(zip(*began.values()))
+                    if any(c is not None for c in cycles))
+    since = [(cycle, n) for cycle, n in starts if cycle > epoch]
+    found = [n for j, (cycle, n) in enumerate(since)
+             if (j + 1) % 256 == number % 256 and cycle <= first_cycle]
+    return found[-1] if found else None
+
+
+def _read_sequence(raw, config, count, store_maps, resets):
+    """Decode the sequence harness's output file (its layout: ``sequence_harness.cpp``)."""
+    pixels, bins = config.width * config.height, config.disparities
+    words = np.frombuffer(raw, dtype="<u8", count=4 + 7 + 3 * count)
+    cycles, loop_ns, n_done, n_maps = (int(v) for v in words[:4])
+    errors = {name: int(words[4 + bit]) for name, bit in ERROR_BITS}
+    never = (1 << 64) - 1
+    began = {camera: [None if int(v) == never else int(v)
+                      for v in words[11 + k * count:11 + (k + 1) * count]]
+             for k, camera in enumerate(CAMERAS)}
+    at = 8 * (11 + 3 * count)
+    dones = []
+    for _ in range(n_done):
+        row = np.frombuffer(raw, dtype="<u8", count=6 + bins, offset=at).astype(np.int64)
+        at += 8 * (6 + bins)
+        dones.append(row)
+    maps = []
+    for _ in range(n_maps):
+        frame, first, last, n, digest = (int(v) for v in
+                                         np.frombuffer(raw, dtype="<u8", count=5, offset=at))
+        at += 40
+        codes = None
+        if store_maps:
+            codes = np.frombuffer(raw, dtype="<u2", count=n, offset=at)
+            at += 2 * n
+        maps.append((frame, first, last, n, digest, codes))
+    if at != len(raw):
+        raise RuntimeError("the sequence harness's output has an unexpected length")
+
+    hist_fields = histogram_layout(config)
+    result_fields = ("nearest_disparity", "found", "peak_count", "distance_cm")
+    latest_fields = ("valid", "nearest_disparity", "distance_cm", "frame", "age")
+    out = []
+    starts = [first for _, first, *_ in maps]
+    for m, d in reported_pairs(starts, [int(r[0]) for r in dones], resets):
+        frame, first, last, n, digest, codes = maps[m]
+        if n != pixels or d >= len(dones):
+            continue                                   # a map cut by a reset
+        row = dones[d]
+        done_cycle, raw_result, fault, _, raw_latest, seen = (int(v) for v in row[:6])
+        histogram = row[6:]
+        record = {
+            "frame": frame,
+            "index": _schedule_index(frame, first, began, resets),
+            "map_hash": digest,
+            "histogram": (field_reader(hist_fields, "count")(histogram) if seen == bins
+                          else None),
+            "result": {name: int(field_reader(result_layout(config), name)(raw_result))
+                       for name in result_fields},
+            "fault": bool(fault),
+            "latest": {name: int(field_reader(latest_layout(config), name)(raw_latest))
+                       for name in latest_fields},
+            "done_cycle": done_cycle,
+            "map_cycles": (first, last),
+        }
+        record["result"]["found"] = bool(record["result"]["found"])
+        if codes is not None:
+            record["disparity"], record["multi"] = _codes_to_maps(codes, config)
+        out.append(record)
+    return {"frames": out, "cycles": cycles, "loop_seconds": loop_ns * 1e-9, "errors": errors,
+            "began": began}

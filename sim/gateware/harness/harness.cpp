@@ -110,11 +110,7 @@ int main(int argc, char **argv) {
     uint64_t result = 0, fault = 0, cycle = 0, first_cycle = 0, last_map = 0, done_cycle = 0;
     bool done = false, started = false;
 
-    top.clk = 0;
-    top.rst = 1;
-    top.eval();
-    top.clk = 1; top.eval(); top.clk = 0; top.eval();
-    top.rst = 0;
+    reset(top);
     const auto loop_start = std::chrono::steady_clock::now();
     for (; cycle < max_cycles; ++cycle) {
         top.PORT(left, valid) = left.valid();     top.PORT(left, payload) = left.payload();

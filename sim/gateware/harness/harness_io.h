@@ -15,3 +15,12 @@ template <typename T> static T get(FILE *f) {
     if (std::fread(&value, sizeof value, 1, f) != 1) die("input file too short");
     return value;
 }
+
+// One reset cycle before the first: the reset high through a rising edge, the clock left low.
+template <typename Top> static void reset(Top &top) {
+    top.clk = 0;
+    top.rst = 1;
+    top.eval();
+    top.clk = 1; top.eval(); top.clk = 0; top.eval();
+    top.rst = 0;
+}

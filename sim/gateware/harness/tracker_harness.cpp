@@ -31,11 +31,7 @@ int main(int argc, char **argv) {
     Verilated::commandArgs(argc, argv);
     Vtrinocular_tracker top;
     std::vector<uint64_t> outputs, latencies, taken;
-    top.clk = 0;
-    top.rst = 1;
-    top.eval();
-    top.clk = 1; top.eval(); top.clk = 0; top.eval();
-    top.rst = 0;
+    reset(top);
     size_t next = 0;
     unsigned wait = count ? idle[0] : 0;
     // Each input's idle cycles, its handshake and output (61 cycles with 18-bit gains), and
