@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import settings
 
 from trinocular.hdl.config import StereoConfig
 from trinocular.sim.scenes import tsukuba as tsukuba_set
@@ -17,6 +18,11 @@ pytest.register_assert_rewrite("helpers")
 #: The Tsukuba set (Scharstein & Szeliski, IJCV 47(1/2/3):7–42, 2002; University of Tsukuba
 #: multiview database), from the package or $TRINOCULAR_DATA/tsukuba.
 TSUKUBA = tsukuba_set.default_folder()
+
+# The property tests' long profile (`pytest tests/test_fuzz.py --hypothesis-profile long`, before
+# a release): ten times the examples, random rather than derandomized, larger frames and up to
+# eight disparities a cycle (tests/test_fuzz.py reads it). CI runs the default profile.
+settings.register_profile("long", max_examples=1000)
 
 # Verilator builds of this test run go to one folder that every test and worker shares (and the
 # commands they start inherit), not to the user's cache.

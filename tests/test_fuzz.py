@@ -5,7 +5,10 @@ the images or edge maps and the camera gaps and back-pressure; every drawn examp
 and compared with `trinocular.sim.model` on every map. The examples are derandomized, so that CI
 runs the same ones each time (and the same ones again after a failure), and few, so that the
 file runs in about a minute. ``TRINOCULAR_FUZZ=k`` runs ``k`` times as many, for a longer
-search by hand.
+search by hand. The long profile (``pytest tests/test_fuzz.py --hypothesis-profile long``,
+before a release; about ten times as long) draws ten times the examples, random ones (a new
+search every run), frames up to 96 × 48, ``Dmax`` up to 24 and up to eight disparities a cycle
+(the keep-up configuration's P = 8 with overlapping frames among them).
 
 Only complete, well-formed frames are drawn: cameras that wait for ``ready`` and send every
 pixel. Frame faults (short frames, cameras out of step) are tested where they are designed.
@@ -29,8 +32,13 @@ from trinocular.sim.gateware.units import run_feature_extractors, run_matcher, r
 from helpers import CAMERAS, assert_frame_equals_model, assert_matches, assert_same_as_model
 from helpers import check as check_post_filter
 
+#: The long profile is loaded (``--hypothesis-profile long``, registered in conftest.py).
+LONG = settings.default is settings.get_profile("long")
 #: A multiplier on every test's example count (``TRINOCULAR_FUZZ=10`` for a long search).
-SCALE = int(os.environ.get("TRINOCULAR_FUZZ", "1"))
+SCALE = int(os.environ.get("TRINOCULAR_FUZZ", "1")) * (10 if LONG else 1)
+#: The drawn frames' widths and heights, the largest Dmax and disparities a cycle.
+WIDTHS, HEIGHTS = ((16, 96), (5, 48)) if LONG else ((16, 40), (5, 24))
+MAX_DISPARITIES, MAX_PARALLEL = (24, 8) if LONG else (10, 4)
 
 
 def fuzz(examples):
@@ -41,7 +49,7 @@ def fuzz(examples):
     and no complaint about slow data generation, and a failure is shrunk but not "explained"
     (that phase reruns the simulation hundreds of times, minutes for the core).
     """
-    return settings(max_examples=examples * SCALE, deadline=None, derandomize=True,
+    return settings(max_examples=examples * SCALE, deadline=None, derandomize=not LONG,
                     database=None, print_blob=True,
                     phases=[Phase.explicit, Phase.generate, Phase.shrink],
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
@@ -56,7 +64,7 @@ seeds = st.integers(0, 2**16)
 
 
 @st.composite
-def sizes(draw, widths=(16, 40), heights=(5, 24)):
+def sizes(draw, widths=WIDTHS, heights=HEIGHTS):
     """``(width, height, lanes)``: lanes any divisor of the height (one row group at most)."""
     width = draw(st.integers(*widths))
     height = draw(st.integers(*heights))
@@ -95,7 +103,7 @@ def post_filter_parameters(draw, width, height, max_disparity):
 
 
 @st.composite
-def matcher_configs(draw, widths=(16, 40), heights=(5, 24), max_disparities=10):
+def matcher_configs(draw, widths=WIDTHS, heights=HEIGHTS, max_disparities=MAX_DISPARITIES):
     """A configuration of the matcher: size, lanes, ``Dmax``, whole or half-pixel steps,
     parallel disparities, overlap."""
     width, height, lanes = draw(sizes(widths, heights))
@@ -104,7 +112,8 @@ def matcher_configs(draw, widths=(16, 40), heights=(5, 24), max_disparities=10):
     steps = max_disparity * (2 if half else 1) + 1
     return StereoConfig(
         width=width, height=height, lanes=lanes, max_disparity=max_disparity,
-        half_disparities=half, parallel_disparities=draw(st.integers(1, min(4, steps))),
+        half_disparities=half,
+        parallel_disparities=draw(st.integers(1, min(MAX_PARALLEL, steps))),
         overlap_frames=draw(st.booleans()), min_disparity=0)
 
 
@@ -265,7 +274,7 @@ def test_matcher_equals_the_model(run, gaps, stalls, seed):
 
 
 @fuzz(10)
-@given(size=sizes(widths=(8, 40)), parameters=feature_parameters(), data=st.data(),
+@given(size=sizes(widths=(8, WIDTHS[1])), parameters=feature_parameters(), data=st.data(),
        gaps=gap_probabilities, seed=seeds)
 def test_feature_extractor_equals_the_model(size, parameters, data, gaps, seed):
     width, height, _ = size
@@ -290,7 +299,7 @@ def disparity_maps(draw, config):
 
 @st.composite
 def post_filter_configs(draw):
-    width, height, _ = draw(sizes(widths=(8, 40)))
+    width, height, _ = draw(sizes(widths=(8, WIDTHS[1])))
     max_disparity = draw(st.integers(0, (width - 1) // 2))
     return StereoConfig(width=width, height=height, lanes=1, max_disparity=max_disparity,
                         **draw(post_filter_parameters(width, height, max_disparity)))
