@@ -3,7 +3,7 @@
 
 The cameras run free (each begins frame n in cycle n · T + its offset, or as soon as it is
 through the frame before; T by default the core's frame period or the cameras' frame time with
-their gaps, whichever is longer, plus 64 cycles), with idle cycles before pixels
+their gaps, whichever is longer, plus 256 cycles), with idle cycles before pixels
 (``--gaps``), the map stream held off on a fraction of the cycles (``--stalls``) and, with
 ``--faults``, the README's fault table
 replayed in turn, one fault every ``--fault-every`` frames: a frame cut short, a frame too
@@ -81,7 +81,7 @@ def main(argv=None):
     parser.add_argument("--camera-period", type=int, default=None, metavar="T",
                         help="cycles between the cameras' frame starts (default: the "
                              "longest of frame_period_cycles and the cameras' frame time with "
-                             "their gaps, + 64)")
+                             "their gaps, + 256)")
     parser.add_argument("--faults", action="store_true", help="inject the fault table")
     parser.add_argument("--fault-every", type=int, default=50, metavar="N",
                         help="frames between faults (default %(default)s)")
@@ -121,11 +121,17 @@ def main(argv=None):
                                  stalls=args.stalls, seed=args.seed, resets=resets)
     seconds = time.perf_counter() - start
 
-    wrong, faulted, lost_clean = 0, 0, 0
+    wrong, faulted, cut, unplaced = 0, 0, 0, 0
     reported = {f["index"]: f for f in run["frames"]}
     for frame in run["frames"]:
         if frame["fault"]:
             faulted += 1
+            continue
+        if frame["index"] is None:       # not matched to a frame of the schedule
+            unplaced += 1
+            continue
+        if frame["histogram"] is None:   # a reset cut its read-out
+            cut += 1
             continue
         digest, histogram, found, step, distance = expected[frames[frame["index"]]]
         r = frame["result"]
@@ -144,7 +150,9 @@ def main(argv=None):
     print(f"cameras: a frame every {period} cycles, gaps {args.gaps}, stalls {args.stalls}, "
           f"faults {faults}")
     print(f"frames sent {args.frames}, reported {len(run['frames'])}, faulted {faulted}, "
-          f"wrong {wrong}; frames lost away from a fault: {lost_clean}")
+          f"wrong {wrong}; frames lost away from a fault: {lost_clean}"
+          + (f"; histogram read-out cut by a reset: {cut}" if cut else "")
+          + (f"; not placed in the schedule: {unplaced}" if unplaced else ""))
     if injected:
         kinds = {kind: sum(1 for k in injected.values() if k == kind) for kind in FAULTS}
         print("faults injected: " + ", ".join(f"{k} {v}" for k, v in kinds.items()))
@@ -154,7 +162,7 @@ def main(argv=None):
     print(f"simulated {run['cycles']} cycles in {run['loop_seconds']:.1f} s "
           f"({run['cycles'] / run['loop_seconds'] / 1e6:.2f} M cycles/s; {seconds:.1f} s "
           "with the build and file I/O)")
-    return 1 if wrong else 0
+    return 1 if wrong or unplaced else 0
 
 
 if __name__ == "__main__":

@@ -87,7 +87,8 @@ def _from_frame(config, backend, frame):
     maps["disparity"] = frame["disparity"]
     maps["multi"] = frame["multi"]
     maps["histogram"] = frame["histogram"]
-    maps["windowed_histogram"] = window_histogram(frame["histogram"], config)
+    if frame["histogram"] is not None:         # (None: a reset cut its read-out)
+        maps["windowed_histogram"] = window_histogram(frame["histogram"], config)
     for name in SUPPORT_MAPS:
         if name in frame:
             maps[name] = frame[name]
@@ -117,8 +118,10 @@ def run_verilator(config, left, center, right, *, gaps=0.0, stalls=0.0, seed=0, 
 
 
 #: Idle cycles the cameras of a whole-sequence run leave between frames beyond the core's
-#: frame period (``frame_period_cycles``): a little blanking, so that none comes early.
-SEQUENCE_BLANKING_CYCLES = 64
+#: frame period (``frame_period_cycles``). The keep-up configuration's period at 256 × 256 is
+#: measured 140 cycles longer than the formula (``scripts/long_run.py``, docs/gateware.md):
+#: 256 cover it, so that no frame comes before the core can take it.
+SEQUENCE_BLANKING_CYCLES = 256
 
 
 def run_sequence(config, triplets, backend, *, progress=False):
@@ -127,7 +130,10 @@ def run_sequence(config, triplets, backend, *, progress=False):
     ``verilator``: the cameras run free, each beginning frame ``n`` in cycle ``n · T`` with
     ``T`` the core's frame period (:func:`~trinocular.sim.flows.synth.frame_period_cycles`)
     plus :data:`SEQUENCE_BLANKING_CYCLES` (``verilated.run_sequence``); ``amaranth``: the
-    cameras begin each frame together when the core is ready (``run_core``).
+    cameras begin each frame together when the core is ready (``run_core``; no progress
+    shown: the Amaranth simulator takes minutes a frame at 256 × 256). The results carry D,
+    M and the histogram, not the feature maps nor the geometry check's foot and head
+    counts.
 
     Returns ``(results, core)``: per triplet its :class:`StereoResult`, or None if the core
     did not report it; ``core`` the run's figures: ``frames_reported``, ``frames_faulted``,
@@ -155,9 +161,12 @@ def run_sequence(config, triplets, backend, *, progress=False):
         from .gateware.core_runner import run_core
 
         frames = run_core(config, list(triplets))
-        # Every frame is taken (the cameras wait for the core), in order; numbers wrap at 256.
-        indices = [k if frame["frame"] % 256 == (k + 1) % 256 else None
-                   for k, frame in enumerate(frames)]
+        # The cameras wait for the core, so it takes their frames in order; numbers count
+        # them from 1, modulo 256.
+        indices, last = [], -1
+        for frame in frames:
+            last += 1 + (frame["frame"] - 2 - last) % 256
+            indices.append(last)
         start = 0
     else:
         raise ValueError(f"a whole-sequence run needs a gateware backend, not {backend!r}")

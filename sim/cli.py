@@ -233,8 +233,8 @@ def cmd_track(args):
             bar.update()
 
     def whole_sequence():
-        # The gateware backends run the whole sequence in one simulation (a waveform of one
-        # frame, --trace-frame, runs frame by frame instead).
+        # The gateware backends run the whole sequence in one simulation (with a waveform,
+        # --vcd or --fst, frame by frame instead).
         nonlocal config, core
         triplets = list(sequence.triplets(notes=api.note))
         if not triplets:
@@ -245,8 +245,8 @@ def cmd_track(args):
         return found
 
     try:
-        frames = (results() if args.backend == "numpy" or traced is not None
-                  else whole_sequence())
+        waveform = traced is not None or {"vcd", "trace"} & options.keys()
+        frames = results() if args.backend == "numpy" or waveform else whole_sequence()
         rows = follow(frames, params, truth=sequence.truth, fixed=args.filter == "fixed")
     finally:
         bar.close()

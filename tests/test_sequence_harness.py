@@ -80,12 +80,24 @@ def test_free_running_cameras_every_frame_equals_the_model(name, pool, models):
 
 
 def test_the_hash_alone_tells_a_wrong_map(pool, models):
+    # The hashes the harness sends for two frames are the model's; a map one pixel off, or
+    # with one pixel's multi flag flipped, has another.
     config = CONFIGS["streaming"]
     run = verilated.run_sequence(config, pool, [0, 1], free_running(2, 4 * PIXELS))
     hashes = [f["map_hash"] for f in run["frames"]]
-    expected = [verilated.map_hash(verilated.map_codes(m.maps["disparity"], m.maps["multi"]))
-                for m in models["streaming"][:2]]
-    assert hashes == expected and hashes[0] != hashes[1]
+    reference = models["streaming"][0].maps
+    codes = verilated.map_codes(reference["disparity"], reference["multi"])
+    assert hashes[0] == verilated.map_hash(codes)
+    assert hashes[1] == verilated.map_hash(verilated.map_codes(
+        models["streaming"][1].maps["disparity"], models["streaming"][1].maps["multi"]))
+    y, x = np.argwhere(reference["disparity"] >= 0)[0]
+    for change in ({"disparity": 1}, {"multi": True}):
+        disparity, multi = reference["disparity"].copy(), reference["multi"].copy()
+        if "disparity" in change:
+            disparity[y, x] += 1
+        else:
+            multi[y, x] = ~multi[y, x]
+        assert verilated.map_hash(verilated.map_codes(disparity, multi)) != hashes[0]
 
 
 def test_faults_and_a_reset_spoil_only_their_frames(pool, models):

@@ -256,6 +256,7 @@ def test_track_through_the_verilog_equals_the_model(tmp_path, capsys):
     assert 3 * period < core["cycles"] < 5 * period
 
 
+@pytest.mark.slow
 def test_track_of_the_keep_up_configuration_keeps_up_with_the_cameras(tmp_path, capsys):
     # The keep-up configuration (P = 8, frames overlapping) through the Verilog: 24 frames of
     # 256 x 256 in one simulation, every one reported and as the model's, one every 1.02 W·H

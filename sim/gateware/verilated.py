@@ -471,8 +471,14 @@ def run_sequence(config, pool, frames, slots, *, gaps=0.0, stalls=0.0, seed=0, r
         (with ``store_maps``), ``histogram`` (None if a reset cut its read-out), ``result``,
         ``fault``, ``latest``, ``done_cycle``, ``map_cycles`` (first and last cycle of its map
         on ``o``); ``cycles`` (simulated), ``loop_seconds``, ``errors`` (pulses of each
-        :attr:`StereoCore.errors` flag), ``began`` (per camera, the cycle it began each
-        frame, None if it did not).
+        :attr:`StereoCore.errors` flag), ``began`` (per camera, the cycle it sent each
+        frame's first pixel, None if it did not).
+
+    Raises
+    ------
+    RuntimeError
+        The harness failed, or the run reached ``max_cycles`` before the cameras were through
+        and the core quiet.
     """
     binary, _ = build_sequence(config, quiet=quiet)
     pixels = config.width * config.height
@@ -517,7 +523,11 @@ def run_sequence(config, pool, frames, slots, *, gaps=0.0, stalls=0.0, seed=0, r
         if proc.returncode != 0:
             raise RuntimeError(f"Verilator sequence harness failed: {proc.stderr.strip()}")
         raw = (tmp / "out.bin").read_bytes()
-    return _read_sequence(raw, config, count, store_maps, resets)
+    run = _read_sequence(raw, config, count, store_maps, resets)
+    if run["cycles"] >= max_cycles:
+        raise RuntimeError(f"the sequence did not end within {max_cycles} cycles "
+                           f"({len(run['frames'])} frames reported)")
+    return run
 
 
 def _schedule_index(number, first_cycle, began, resets):

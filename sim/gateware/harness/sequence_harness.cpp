@@ -16,7 +16,8 @@
 //   per frame: u32 triplet, then per camera u64 start cycle and u32 pixel count,
 //   u32 stall_length, stall_length bytes of o__ready (cyclic), u32 resets, resets × u64 cycle.
 // OUTPUT: u64 cycles, u64 nanoseconds in the cycle loop, u64 dones, u64 maps, 7 × u64 error
-//   pulses (errors' bits), 3 × frames u64 cycles each camera began each frame (~0: never),
+//   pulses (errors' bits), 3 × frames u64 cycles each camera sent each frame's first pixel
+//   (~0: never),
 //   per done: u64 cycle, result, fault, frame, latest, histogram elements seen, then bins u64
 //   histogram payloads (zeros past those seen); per map: u64 frame, first cycle, last cycle,
 //   pixels, FNV-1a hash of its pixel codes, then (with store_maps) pixels × u16 codes.
@@ -58,7 +59,6 @@ struct Camera {
         sending = true;
         j = 0;
         idle = gaps[0];
-        began[f] = cycle;
     }
     bool valid() const { return sending && idle == 0; }
     uint64_t payload() const {
@@ -137,7 +137,10 @@ int main(int argc, char **argv) {
         top.clk = 0;
         top.eval();
         bool active = false;
-        for (const Camera &camera : cameras) active |= camera.valid();
+        for (Camera &camera : cameras) {
+            if (camera.valid() && camera.j == 0) camera.began[camera.f] = cycle;   // its first pixel
+            active |= camera.valid();
+        }
         if (top.PORT(o, valid) && top.PORT(o, ready)) {
             const uint64_t value = top.PORT(o, payload);
             if (first.of(value) || maps.empty())
