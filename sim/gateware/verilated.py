@@ -530,15 +530,20 @@ def run_sequence(config, pool, frames, slots, *, gaps=0.0, stalls=0.0, seed=0, r
     return run
 
 
-def _schedule_index(number, first_cycle, began, resets):
+def _frame_starts(began):
+    """``(cycle, n)`` of every frame of the schedule some camera began, by its first pixel on
+    any camera, in time order."""
+    return sorted((min(c for c in cycles if c is not None), n)
+                  for n, cycles in enumerate(zip(*began.values()))
+                  if any(c is not None for c in cycles))
+
+
+def _schedule_index(number, first_cycle, starts, resets):
     """The frame of the schedule that a map numbered ``number`` (whose first pixel left in
-    ``first_cycle``) is of: frames are numbered by their starts from 1 after each reset (modulo
-    256), so it is the latest frame begun since the last reset before it whose ordinal there
-    has that number."""
+    ``first_cycle``) is of: frames are numbered by their starts (:func:`_frame_starts`) from 1
+    after each reset (modulo 256), so it is the latest frame begun since the last reset before
+    it whose ordinal there has that number."""
     epoch = max((r for r in resets if r < first_cycle), default=-1)
-    starts = sorted((min(c for c in cycles if c is not None), n)
-                    for n, cycles in enumerate(zip(*began.values()))
-                    if any(c is not None for c in cycles))
     since = [(cycle, n) for cycle, n in starts if cycle > epoch]
     found = [n for j, (cycle, n) in enumerate(since)
              if (j + 1) % 256 == number % 256 and cycle <= first_cycle]
@@ -578,6 +583,7 @@ def _read_sequence(raw, config, count, store_maps, resets):
     result_fields = ("nearest_disparity", "found", "peak_count", "distance_cm")
     latest_fields = ("valid", "nearest_disparity", "distance_cm", "frame", "age")
     out = []
+    frame_starts = _frame_starts(began)
     starts = [first for _, first, *_ in maps]
     for m, d in reported_pairs(starts, [int(r[0]) for r in dones], resets):
         frame, first, last, n, digest, codes = maps[m]
@@ -588,7 +594,7 @@ def _read_sequence(raw, config, count, store_maps, resets):
         histogram = row[6:]
         record = {
             "frame": frame,
-            "index": _schedule_index(frame, first, began, resets),
+            "index": _schedule_index(frame, first, frame_starts, resets),
             "map_hash": digest,
             "histogram": (field_reader(hist_fields, "count")(histogram) if seen == bins
                           else None),
