@@ -18,7 +18,7 @@ from .tables import (
 )
 
 __all__ = ["PostFilter", "result_layout", "histogram_layout", "histogram_fields",
-           "max_cycles_to_done", "readout_cycles"]
+           "max_cycles_to_done", "readout_cycles", "max_busy_cycles"]
 
 
 def result_layout(config):
@@ -66,6 +66,13 @@ def max_cycles_to_done(config):
 def readout_cycles(config):
     """:attr:`PostFilter.readout_cycles` of ``config``: one bin a cycle."""
     return config.disparities
+
+
+def max_busy_cycles(config):
+    """:attr:`PostFilter.max_busy_cycles` of ``config``: the slowest result's cycles to
+    ``done`` and the read-out, less the last pixel's cycle and the ``done`` register's (busy
+    falls as the read-out's last bin is read)."""
+    return max_cycles_to_done(config) + readout_cycles(config) - 2
 
 
 class PostFilter(wiring.Component):
@@ -147,6 +154,12 @@ class PostFilter(wiring.Component):
     def max_cycles_to_done(self):
         """Most cycles from a frame's last pixel to ``done``."""
         return max_cycles_to_done(self._config)
+
+    @property
+    def max_busy_cycles(self):
+        """Most cycles ``busy`` is high after a frame's last pixel (a peak near
+        ``min_disparity``; with nothing found ``histogram_window + 2`` fewer)."""
+        return max_busy_cycles(self._config)
 
     @property
     def readout_cycles(self):

@@ -7,7 +7,7 @@ stage added to the datapath is one edit of :data:`MATCH_STAGES` (or of the other
 
 __all__ = ["MATCH_STAGES", "OUTPUT_STAGES", "INPUT_STAGES", "column_top_step",
            "column_disparities", "matching_cycles_per_group", "group_schedule",
-           "cycles_per_frame"]
+           "cycles_per_frame", "overlapping_period"]
 
 #: The stages of the datapath a block of ``P`` disparities goes through, one a cycle (the
 #: table in :class:`~trinocular.hdl.matcher.Matcher`). The schedule (:func:`group_schedule`)
@@ -79,3 +79,46 @@ def group_schedule(config, arrivals):
 def cycles_per_frame(config):
     """:attr:`Matcher.cycles_per_frame`: :func:`group_schedule` with every group there."""
     return group_schedule(config, [0] * (config.height // config.lanes))
+
+
+def overlapping_period(config, busy):
+    """Cycles between frames matched back to back with ``overlap_frames``, each held ``busy``
+    cycles by the post filter after its map (:func:`group_schedule` across frames; the
+    cameras never late).
+
+    The matcher's rules from frame to frame, cycle for cycle: a frame's matching starts once
+    the last block of the frame before has left stage D (``len(MATCH_STAGES) + 1`` cycles
+    after its last matching cycle); group ``g`` writes the result bank ``g mod 2`` of every
+    frame, so a frame's first group waits for the bank the last frame's group ``G − 2`` (``G``
+    even) or ``G − 1`` (``G`` odd: the last group itself) is read from; the first pixel of a
+    frame's map may not leave while the post filter is busy with the last one, and the three
+    read before it wait in the output stages, so its first group is read ``busy`` cycles later
+    than the last frame's last pixel allows. The period is that of the steady state (a few
+    frames in: the longest of frames 5 to 8), found by running the rules;
+    ``tests/test_core.py`` measures it.
+    """
+    s = matching_cycles_per_group(config)
+    r = config.lanes * config.width
+    groups = config.height // config.lanes
+    drain = len(MATCH_STAGES) + 1
+    bank_free = [0, 0]             # the cycle each bank may be written by a group again
+    last_start = last_read = None
+    firsts = []
+    for _ in range(8):
+        for g in range(groups):
+            start = bank_free[g % 2]
+            if g == 0 and last_start is not None:
+                start = max(start, last_start + s + drain)
+            elif g > 0:
+                start = max(start, last_start + s)
+            full = start + s + len(MATCH_STAGES)
+            if g == 0:
+                end = full + r - 1 if last_read is None else max(full + r - 1,
+                                                                  last_read + r + busy)
+            else:
+                end = max(full, last_read + 1) + r - 1
+            bank_free[g % 2] = end + 1
+            last_start, last_read = start, end
+            if g == 0:
+                firsts.append(start)
+    return max(b - a for a, b in zip(firsts[3:], firsts[4:]))

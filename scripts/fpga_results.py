@@ -2,6 +2,7 @@
 docs/results/fpga.md (a table per question) and docs/results/fpga.json (every report in full).
 
     python scripts/fpga_results.py [--out docs/results] [--only NAME ...] [--report-only]
+                                   [--recount]
 
 Runs, each through `trinocular.sim.flows.synth` exactly as `trinocular synth` does:
 
@@ -39,7 +40,12 @@ from pathlib import Path
 
 from trinocular.hdl.config import StereoConfig
 from trinocular.hdl.matcher import matching_cycles_per_group
-from trinocular.sim.flows.synth import synthesize, synthesize_asic
+from trinocular.sim.flows.synth import (
+    cycles_per_frame,
+    frame_period_cycles,
+    synthesize,
+    synthesize_asic,
+)
 
 PAPER = StereoConfig.preset("paper")
 KEEP_UP = PAPER.replace(parallel_disparities=8, overlap_frames=True)
@@ -225,12 +231,12 @@ def write_report(results, out):
             f"other every {k['frame_period_cycles']} cycles "
             f"({100 * (k['frame_period_cycles'] / frame - 1):+.1f} % of width × height; one "
             f"frame's latency is {k['cycles_per_frame']}); cameras that send frames faster "
-            "lose some, whole. That period is `frame_period_cycles`, the slower of the "
-            "matcher's pace and the map's output plus the post filter's busy time; "
-            "tests/test_core.py shows both sides of it in simulation at 32×24 and 64×32; at "
-            "256×256, over 1 000 frames under Verilator (`scripts/long_run.py`, docs/"
-            "gateware.md), the period measured is a little longer than the formula's; the Fmax "
-            "margin is thin "
+            "lose some, whole. That period is `frame_period_cycles`: the matcher's schedule "
+            "from frame to frame (`schedule.overlapping_period`: its pace and the post "
+            "filter's busy time after each map, during which the next map waits), which "
+            "tests/test_core.py measures cycle for cycle in simulation; at 256×256, over 1 000 "
+            "frames under Verilator (`scripts/long_run.py`, docs/gateware.md), cameras at that "
+            "pace lose no frame; the Fmax margin is thin "
             f"(nextpnr seeds {', '.join(map(str, KEEP_UP_SEEDS))}: "
             f"{_seed_figures(k)} MHz). More than 8 "
             "disparities a cycle needs "
@@ -279,12 +285,32 @@ def write_report(results, out):
     (out / "fpga.md").write_text("\n".join(lines) + "\n")
 
 
+def recount(results):
+    """The cycle figures of every core run, recomputed as ``synth.synthesize`` computes them
+    (from the run's configuration and its measured Fmax); a changed figure is printed."""
+    for name, result in results.items():
+        if "frame_period_cycles" not in result:
+            continue
+        config = StereoConfig.from_dict(result["config"])
+        period = frame_period_cycles(config)
+        figures = {"cycles_per_frame": cycles_per_frame(config), "frame_period_cycles": period,
+                   "frames_per_second": round(result["fmax_mhz"] * 1e6 / period, 1)}
+        for key, value in figures.items():
+            if result[key] != value:
+                print(f"{name}: {key} {result[key]} -> {value}")
+                result[key] = value
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="docs/results", help="output folder (default %(default)s)")
     parser.add_argument("--only", nargs="+", choices=list(RUNS), help="run only these")
     parser.add_argument("--report-only", action="store_true",
                         help="rewrite fpga.md from fpga.json without running anything")
+    parser.add_argument("--recount", action="store_true",
+                        help="with --report-only: recompute each core's cycles a frame, frame "
+                             "period and frames/s from its configuration and measured Fmax "
+                             "(after a change to the schedule's formulas), into both files")
     args = parser.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -293,7 +319,11 @@ def main(argv=None):
     if args.only and previous.exists():
         results = json.loads(previous.read_text())
     if args.report_only:
-        write_report(json.loads(previous.read_text()), out)
+        results = json.loads(previous.read_text())
+        if args.recount:
+            recount(results)
+            previous.write_text(json.dumps(results, indent=2) + "\n")
+        write_report(results, out)
         print(f"wrote {out / 'fpga.md'}")
         return
     for name in args.only or RUNS:

@@ -5,12 +5,14 @@ import pytest
 
 from trinocular.hdl.config import StereoConfig
 from trinocular.hdl.core import StereoCore
+from trinocular.hdl.schedule import overlapping_period
 from trinocular.sim import model
 from trinocular.sim.flows.synth import frame_period_cycles
 from trinocular.sim.gateware.core_runner import run_core
+from trinocular.sim.gateware.units import run_post_filter
 
 from conftest import SMALL, SMALL_PAPER
-from helpers import WIDE, assert_frame_equals_model, random_triplets
+from helpers import WIDE, assert_frame_equals_model, camera_streams, random_triplets
 
 WIDE_PAPER = StereoConfig.preset("paper", width=64, height=32, max_disparity=12)
 
@@ -101,20 +103,49 @@ def test_overlapping_frames_take_every_frame_of_free_running_cameras():
     # 32x24, the paper's rule: a row group is matched in S = 216 cycles, faster than its 256
     # pixels arrive (the half-pixel defaults take 408: P = 2 would keep pace). With
     # overlap_frames the next frame is taken as the last one's groups are matched; the
-    # cameras leave some idle cycles (10 %), more than the post filter's busy time a frame.
+    # cameras leave some idle cycles (25 %: with H / lanes = 3 a frame's first group waits
+    # for the bank the last one's last group is read from, 990 cycles a frame).
     config = SMALL_PAPER.replace(overlap_frames=True)
     # The cameras' frame time (pixels / (1 - gaps)) is longer than the core's period.
-    assert config.width * config.height / 0.9 > frame_period_cycles(config)
+    assert config.width * config.height / 0.75 > frame_period_cycles(config)
     triplets = random_triplets(config, 5, seed=21)
-    frames = run_core(config, triplets, wait_ready=False, gaps=0.1, seed=2,
+    frames = run_core(config, triplets, wait_ready=False, gaps=0.25, seed=2,
                       max_cycles=100_000)
     assert [f["frame"] for f in frames] == [1, 2, 3, 4, 5]
     for frame, triplet in zip(frames, triplets):
         assert_frame_equals_model(config, frame, triplet)
     # The same cameras without overlap: the core takes a frame only when idle, and misses some.
-    plain = run_core(SMALL_PAPER, triplets, wait_ready=False, gaps=0.1, seed=2,
+    plain = run_core(SMALL_PAPER, triplets, wait_ready=False, gaps=0.25, seed=2,
                      max_cycles=100_000)
     assert len(plain) < len(frames)
+
+
+@pytest.mark.parametrize("config", [
+    # H / lanes = 3: a frame's first row group waits for the result bank of the last one's
+    # last group (bank g mod 2 in every frame).
+    SMALL_PAPER.replace(overlap_frames=True),
+    # H / lanes = 8 and S = 72 just above R = 64: the post filter's busy time after each map
+    # holds the next one's first group, and the later groups' matching behind it.
+    StereoConfig.preset("paper", width=32, height=16, max_disparity=8, lanes=2,
+                        parallel_disparities=4, overlap_frames=True),
+], ids=["odd-groups", "post-filter-hold"])
+def test_overlapping_frames_follow_at_the_schedules_period(config):
+    # Cameras beginning a frame a few cycles sooner than the core can take one: the core goes
+    # at its own pace, which is the schedule's (hdl/schedule.overlapping_period) cycle for
+    # cycle with the post filter's busy time of these frames, and at most
+    # frame_period_cycles (the schedule with the longest busy time).
+    triplet = random_triplets(config, 1, seed=5)[0]
+    busy = []
+    run_post_filter(config, [model.run_model(config, *triplet).maps["disparity"]], busy)
+    period = overlapping_period(config, busy[0])
+    assert period <= frame_period_cycles(config)
+    frames = run_core(config, [], streams=camera_streams([triplet] * 7),
+                      slot_cycles=period - 8, wait_ready=False, max_cycles=12 * period)
+    assert [f["frame"] for f in frames] == list(range(1, 8))
+    done = [f["done_cycle"] for f in frames]
+    assert np.diff(done)[2:].tolist() == [period] * 4
+    for frame in frames:
+        assert_frame_equals_model(config, frame, triplet)
 
 
 @pytest.mark.parametrize("config, gaps", [

@@ -78,9 +78,13 @@ def test_the_slowest_result_is_within_the_documented_bound(window):
     counts = [0] * (config.max_disparity + 1)
     counts[config.min_disparity] = 30
     counts[config.min_disparity + window] += 1
-    ((result, _, cycles, _),) = run_post_filter(config, [with_histogram(counts, config)])
+    busy = []
+    ((result, _, cycles, _),) = run_post_filter(config, [with_histogram(counts, config)], busy)
     assert result["found"] and result["nearest_disparity"] == config.min_disparity
     assert cycles == PostFilter(config).max_cycles_to_done
+    # `busy` after the last pixel, which the stereo core's frame period counts on
+    # (synth.frame_period_cycles).
+    assert busy == [PostFilter(config).max_busy_cycles]
 
 
 def test_the_lateral_gate_drops_pixels_beside_the_lane():

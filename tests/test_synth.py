@@ -6,6 +6,8 @@ import pytest
 
 from trinocular.hdl.config import StereoConfig
 from trinocular.hdl.matcher import Matcher
+from trinocular.hdl.post_filter import max_busy_cycles
+from trinocular.hdl.schedule import overlapping_period
 from trinocular.sim.flows.synth import abc9_died, cycles_per_frame, frame_period_cycles
 from trinocular.sim.flows.tools import StepFailed, prepare_tool, run_step
 from trinocular.sim.result import InputError
@@ -140,19 +142,26 @@ def test_asic_flags_are_checked():
                           "--device, --freq and --seed are for the FPGA flow")
 
 
-def test_overlapping_frame_period_is_the_slower_of_matching_and_output():
-    # P = 8 at 256 x 256: 32 groups of S = 2080 cycles outpace neither the cameras nor the map
-    # output (65 536 pixels + the post filter's 204 busy cycles): the matcher sets the pace.
+def test_overlapping_frame_period_is_the_matchers_schedule_from_frame_to_frame():
+    # P = 8 at 256 x 256: 32 groups of S = 2080 cycles are slower than the cameras, and the
+    # matcher sets the pace: 66 560 cycles of matching, 7 for the last block to leave the
+    # datapath before the next frame starts, and 137 more while the post filter's 202 busy
+    # cycles after each map hold the next one's first group (and the groups behind it wait
+    # for their result banks). tests/test_core.py measures such periods in simulation.
     keep_up = StereoConfig.preset("paper", parallel_disparities=8, overlap_frames=True)
-    assert frame_period_cycles(keep_up) == 32 * 2080 == 66_560
-    # The half-pixel defaults walk twice the steps: P = 16 for the same pace.
-    assert frame_period_cycles(StereoConfig(parallel_disparities=16, overlap_frames=True)) == (
-        66_560)
+    assert max_busy_cycles(keep_up) == 202
+    assert overlapping_period(keep_up, 0) == 32 * 2080 + 7
+    assert frame_period_cycles(keep_up) == overlapping_period(keep_up, 202) == 66_704
+    # The half-pixel defaults walk twice the steps: P = 16 for the same matching pace (their
+    # post filter has twice the bins, so a longer busy time).
+    half = StereoConfig(parallel_disparities=16, overlap_frames=True)
+    assert frame_period_cycles(half) == overlapping_period(half, max_busy_cycles(half)) > 66_704
     assert frame_period_cycles(keep_up.replace(overlap_frames=False)) == cycles_per_frame(
         keep_up) > 70_000
-    # P = 16: matching is faster than the output, which sets the pace.
+    # P = 16: matching is faster than the output, which sets the pace: every pixel and the
+    # post filter's busy time.
     fast = keep_up.replace(parallel_disparities=16)
-    assert frame_period_cycles(fast) == 256 * 256 + (96 - 2 + 2 + 11) + 97
+    assert frame_period_cycles(fast) == 256 * 256 + 202
 
 
 # The end of a real failing `synth_ecp5` log (ABC9 exits without a word, then YoWASP's notice,

@@ -22,8 +22,8 @@ from pathlib import Path
 from amaranth.back import rtlil
 
 from ...hdl.core import map_cycles_per_frame
-from ...hdl.matcher import matching_cycles_per_group
-from ...hdl.post_filter import max_cycles_to_done, readout_cycles
+from ...hdl.post_filter import max_busy_cycles, max_cycles_to_done, readout_cycles
+from ...hdl.schedule import overlapping_period
 from ..result import InputError
 from .export import UNITS, make_unit, ports_of, to_verilog
 from .tools import StepFailed, find_tool, prepare_tool, reporter, run_step
@@ -62,21 +62,20 @@ def frame_period_cycles(config):
 
     Without ``overlap_frames`` a frame is taken only when the last one is through:
     :func:`cycles_per_frame`. With it, the next frame is taken while the last is matched, and
-    the period is the slower of the matcher's pace, ``(H / lanes) · max(S, R)``, and the map's
-    output, ``H · W`` pixels at one a cycle plus the post filter's busy time, during which the
-    output waits: frames arriving faster are dropped whole (tests/test_core.py). The streaming
-    matcher takes every frame, one pixel a cycle, and its map waits the same way: ``H · W``
-    plus the post filter's busy time, which frames back to back must leave the FIFOs on
-    average (a few rows of camera blanking).
+    the period is the matcher's schedule from frame to frame
+    (:func:`~trinocular.hdl.schedule.overlapping_period`: its pace, ``(H / lanes) · max(S,
+    R)`` at most, and the post filter's busy time after each map, during which the next map
+    waits, with its first row group's result bank), and never under the cameras' ``H · W``:
+    frames arriving faster are dropped whole (tests/test_core.py). The streaming matcher takes
+    every frame, one pixel a cycle, and its map waits the same way: ``H · W`` plus the post
+    filter's busy time, which frames back to back must leave the FIFOs on average (a few rows
+    of camera blanking).
     """
-    streaming = config.matcher == "streaming"
-    if not config.overlap_frames and not streaming:
+    if config.matcher == "streaming":
+        return config.width * config.height + max_cycles_to_done(config) + readout_cycles(config)
+    if not config.overlap_frames:
         return cycles_per_frame(config)
-    groups = config.height // config.lanes
-    pace = (config.width * config.height if streaming else
-            groups * max(matching_cycles_per_group(config), config.lanes * config.width))
-    busy = max_cycles_to_done(config) + readout_cycles(config)
-    return max(pace, config.width * config.height + busy)
+    return max(config.width * config.height, overlapping_period(config, max_busy_cycles(config)))
 
 
 def fpga_tools(say, *names):

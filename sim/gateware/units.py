@@ -274,11 +274,12 @@ def run_streaming_matcher(config, frames, *, gaps=0.0, stalls=0.0, seed=0, offse
     return [maps_of(raw, config, layout) for raw in log if len(raw) == pixels], events
 
 
-def run_post_filter(config, disparities):
+def run_post_filter(config, disparities, busy=None):
     """Run D maps (−1 where no match) through the :class:`~trinocular.hdl.post_filter.PostFilter`.
 
     Returns one ``(result dict, histogram, cycles from the last pixel to done, support)`` per
-    map; ``support`` holds :data:`SUPPORT_MAPS` with the geometry check, else nothing.
+    map; ``support`` holds :data:`SUPPORT_MAPS` with the geometry check, else nothing. A list
+    ``busy`` receives each map's cycles of ``busy`` after its last pixel.
     """
     bin_fields = histogram_fields(config)
     dut = PostFilter(config)
@@ -296,7 +297,12 @@ def run_post_filter(config, disparities):
             raw[0] |= 1 << layout["first"].offset
             await stream_put(ctx, dut.i, raw.tolist())
             last_pixel.append(clock[0] - 1)
-            await ctx.tick().until(~dut.busy)
+            cycles = 0
+            while ctx.get(dut.busy):
+                cycles += 1
+                await ctx.tick()
+            if busy is not None:
+                busy.append(cycles)
 
     async def consumer(ctx):
         histogram = []
