@@ -58,9 +58,11 @@ from ...hdl.tracker import (
     TrackerParams,
     tracker_tables,
 )
+from ...hdl.ttc import TTC_MAX_DS, min_closing_cms, warning_threshold_ds
 
 __all__ = ["TrackerParams", "Estimate", "Tracker", "FixedTracker", "track", "track_fixed",
-           "follow", "TrackRow", "CSV_COLUMNS", "write_track"]
+           "time_to_collision_ds", "ttc_warning", "follow", "TrackRow", "CSV_COLUMNS",
+           "write_track"]
 
 
 @dataclass(frozen=True)
@@ -327,6 +329,22 @@ class FixedTracker:
                 "closing_speed_cms": _clamp(speed, -(1 << (SPEED_BITS - 1)),
                                             (1 << (SPEED_BITS - 1)) - 1) if moving else 0,
                 "age": self.age}
+
+
+def time_to_collision_ds(outputs, params=TrackerParams()):
+    """The board's time to collision (:mod:`trinocular.hdl.ttc`) of a :class:`FixedTracker`'s
+    outputs, in tenths of a second: ``min(10 · gap_cm // closing_speed_cms, 999)`` when
+    ``speed_valid`` and closing faster than ``min_closing_mps``, else ``None``."""
+    speed = outputs["closing_speed_cms"]
+    if not (outputs["speed_valid"] and speed > min_closing_cms(params)):
+        return None
+    return min(10 * outputs["gap_cm"] // speed, TTC_MAX_DS)
+
+
+def ttc_warning(ttc_ds, warning_s):
+    """The board's warning: a time to collision (tenths, or ``None``) below ``warning_s``
+    seconds (rounded to tenths)."""
+    return ttc_ds is not None and ttc_ds < warning_threshold_ds(warning_s)
 
 
 def follow(results, params=TrackerParams(), truth=None, fixed=False):
