@@ -52,10 +52,10 @@ def warning_threshold_ds(seconds):
 
 
 def ttc_layout():
-    """The tracker's output with its time to collision: ``track`` (the tracker's outputs),
-    ``ttc_valid``, ``ttc_ds`` (tenths of a second; 0 without one) and ``warning``."""
+    """The tracker's output (:func:`~.tracker.tracker_output_layout`'s fields) with its time to
+    collision: ``ttc_valid``, ``ttc_ds`` (tenths of a second; 0 without one) and ``warning``."""
     return data.StructLayout({
-        "track": tracker_output_layout(),
+        **tracker_output_layout().members,
         "ttc_valid": 1,
         "ttc_ds": range(TTC_MAX_DS + 1),
         "warning": 1,
@@ -120,7 +120,8 @@ class TimeToCollision(wiring.Component):
         The tracker's ``o``.
     o : Out(always-ready stream of :func:`ttc_layout`)
         Each input's track with its time to collision, valid for one cycle :attr:`latency`
-        cycles after it; the payload is held until the next.
+        cycles after it (the unit takes one input a frame: it is idle again the cycle after);
+        the payload is held until the next output.
     """
 
     def __init__(self, params=TrackerParams(), warning_s=2.0):
@@ -139,6 +140,8 @@ class TimeToCollision(wiring.Component):
         m = Module()
         m.submodules.divider = divider = self.divider
         out = self.o.payload
+        fields = tracker_output_layout().members
+        taken = Signal(tracker_output_layout())    # the input, until its output leaves
         closing = Signal()
         speed = self.i.payload.closing_speed_cms
         gap = self.i.payload.gap_cm
@@ -147,13 +150,14 @@ class TimeToCollision(wiring.Component):
             with m.State("IDLE"):
                 with m.If(self.i.valid):
                     m.d.comb += divider.start.eq(1)
-                    m.d.sync += [out.track.eq(self.i.payload),
+                    m.d.sync += [taken.eq(self.i.payload),
                                  closing.eq(self.i.payload.speed_valid &
                                             (speed > self.min_closing_cms))]
                     m.next = "DIVIDE"
             with m.State("DIVIDE"):
                 with m.If(~divider.busy):
                     ttc = Mux(divider.quotient > TTC_MAX_DS, TTC_MAX_DS, divider.quotient)
+                    m.d.sync += [getattr(out, name).eq(getattr(taken, name)) for name in fields]
                     m.d.sync += [out.ttc_valid.eq(closing), out.ttc_ds.eq(Mux(closing, ttc, 0)),
                                  out.warning.eq(closing & (ttc < self.warning_ds))]
                     m.next = "OUTPUT"

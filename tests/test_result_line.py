@@ -27,6 +27,12 @@ def random_results(config, count, seed):
             "distance_cm": 65535 if extreme else int(rng.integers(65536)),
             "peak_count": config.width * config.height if extreme else int(
                 rng.integers(config.width * config.height + 1)),
+            # The tracker's closing speed and time to collision: absent in the first line, the
+            # extremes in the third (the most negative speed) and fourth, then at random.
+            "speed_cms": [None, 0, -32768, 32767][k] if k < 4 else (
+                None if rng.random() < 0.2 else int(rng.integers(-32768, 32768))),
+            "ttc_ds": [None, 0, 999, 5][k] if k < 4 else (
+                None if rng.random() < 0.3 else int(rng.integers(1000))),
         })
     return results
 
@@ -36,7 +42,7 @@ def send(config, results, stalls):
     dut = ResultLine(config)
     lines = [result_line(config, r["frame"], PeakResult(r["nearest_disparity"], r["found"],
                                                         r["peak_count"]), r["distance_cm"],
-                         r["fault"])
+                         r["fault"], r["speed_cms"], r["ttc_ds"])
              for r in results]
     received = []
 
@@ -47,9 +53,17 @@ def send(config, results, stalls):
             ctx.set(dut.fault, r["fault"])
             for name in ("found", "nearest_disparity", "distance_cm", "peak_count"):
                 ctx.set(getattr(dut.result, name), r[name])
+            track = dut.track
+            ctx.set(track.speed_valid, r["speed_cms"] is not None)
+            ctx.set(track.closing_speed_cms, r["speed_cms"] or 0)
+            ctx.set(track.ttc_valid, r["ttc_ds"] is not None)
+            ctx.set(track.ttc_ds, r["ttc_ds"] or 0)
             ctx.set(dut.done, 1)
             await ctx.tick()
             ctx.set(dut.done, 0)
+            for field in (track.speed_valid, track.closing_speed_cms, track.ttc_valid,
+                          track.ttc_ds):            # latched at done
+                ctx.set(field, 0)
             await ctx.tick()
 
     async def consumer(ctx):
@@ -69,6 +83,9 @@ def test_lines_are_the_specified_text(config):
     assert got == want
     if config.half_disparities:   # the largest step, 2·Dmax: d Dmax.0; odd steps end in .5
         assert f"d {config.max_disparity}.0, " in got and ".5, " in got
+    for text in (", ------ cm/s, ttc --.- s\r\n", ", +00000 cm/s, ttc 00.0 s\r\n",
+                 ", -32768 cm/s, ttc 99.9 s\r\n", ", +32767 cm/s, ttc 00.5 s\r\n"):
+        assert text in got
 
 
 def test_lines_survive_back_pressure():
@@ -79,14 +96,15 @@ def test_lines_survive_back_pressure():
 def test_field_widths_hold_the_largest_values():
     digits = field_digits(StereoConfig(width=640, height=480))
     assert digits == {"frame": 3, "nearest_disparity": 2, "distance_cm": 5, "peak_count": 6,
-                      "half_pixel": 1, "camera": 1}
+                      "half_pixel": 1, "camera": 1, "closing_speed": 5, "ttc": 3}
 
 
 def test_a_sensor_line_waits_for_the_result_line_before_it():
     # A sensor's line is taken once the unit is idle, and a frame's result in the same cycle
     # goes first.
     dut = ResultLine(SMALL)
-    want = "frame 009: no vehicle\r\ncamera 2: set-up failed\r\ncamera 0: set-up failed\r\n"
+    want = ("frame 009: no vehicle, ------ cm/s, ttc --.- s\r\ncamera 2: set-up failed\r\n"
+            "camera 0: set-up failed\r\n")
     received = []
 
     async def producer(ctx):
@@ -112,7 +130,7 @@ def test_a_sensor_line_waits_for_the_result_line_before_it():
 
 def test_a_result_during_a_line_is_left_out():
     dut = ResultLine(SMALL)
-    line = "frame 007: no vehicle\r\n"
+    line = "frame 007: no vehicle, ------ cm/s, ttc --.- s\r\n"
     received = []
     more = []
 

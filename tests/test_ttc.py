@@ -118,6 +118,10 @@ def track(gap_cm, speed_cms, speed_valid=1, track=1, age=0):
             "closing_speed_cms": speed_cms, "age": age}
 
 
+#: The fields of :func:`~trinocular.hdl.ttc.ttc_layout`.
+TTC_FIELDS = (*TRACKER_FIELDS, "ttc_valid", "ttc_ds", "warning")
+
+
 def run_ttc(tracks, params=TrackerParams(), warning_s=2.0, gap=30):
     """Each track into a TimeToCollision, ``gap`` cycles apart; per track: the cycles to the
     output, its payload, and whether the payload was held until the next input."""
@@ -141,13 +145,11 @@ def run_ttc(tracks, params=TrackerParams(), warning_s=2.0, gap=30):
                 dut.i.valid, dut.o.valid, dut.o.payload):
             if i_valid:
                 sent.append(cycle)
+            fields = {name: int(getattr(payload, name)) for name in TTC_FIELDS}
             if valid:
-                out.append([cycle - sent[len(out)], {
-                    "track": {name: int(getattr(payload.track, name)) for name in TRACKER_FIELDS},
-                    "ttc_valid": int(payload.ttc_valid), "ttc_ds": int(payload.ttc_ds),
-                    "warning": int(payload.warning)}, True])
-            elif out and len(sent) == len(out):
-                out[-1][2] &= out[-1][1]["ttc_ds"] == int(payload.ttc_ds)
+                out.append([cycle - sent[len(out)], fields, True])
+            elif out:                          # held until the next output
+                out[-1][2] &= out[-1][1] == fields
             cycle += 1
 
     async def finisher(ctx):
@@ -159,7 +161,7 @@ def run_ttc(tracks, params=TrackerParams(), warning_s=2.0, gap=30):
 
 def expected_ttc(item, params, warning_s):
     ttc = time_to_collision_ds(item, params)
-    return {"track": item, "ttc_valid": int(ttc is not None), "ttc_ds": ttc or 0,
+    return {**item, "ttc_valid": int(ttc is not None), "ttc_ds": ttc or 0,
             "warning": int(ttc_warning(ttc, warning_s))}
 
 

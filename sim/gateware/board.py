@@ -11,24 +11,30 @@ __all__ = ["result_line", "stored_triplet", "decode_uart", "run_board", "TEST_DI
 TEST_DISTANCE_M = 20.0
 
 
-def result_line(config, frame, peak, distance_cm, fault=False):
+def result_line(config, frame, peak, distance_cm, fault=False, speed_cms=None, ttc_ds=None):
     """The line the board sends for a frame: the specification of
     :class:`~trinocular.hdl.result_line.ResultLine` (fields zero-padded to their widest value).
 
     ``peak`` is the model's :class:`~trinocular.sim.model.PeakResult`; ``distance_cm`` the
-    distance table's entry for its disparity; ``fault``, the core flagged the frame spoilt.
+    distance table's entry for its disparity; ``fault``, the core flagged the frame spoilt;
+    ``speed_cms`` and ``ttc_ds`` the tracker's closing speed (cm/s) and time to collision
+    (tenths of a second) after the frame, ``None`` while there is none
+    (:class:`BoardTracker` gives them).
     """
     d_digits = len(str(config.max_disparity))
     p_digits = len(str(config.width * config.height))
+    speed = "------" if speed_cms is None else f"{speed_cms:+06d}"
+    ttc = "--.-" if ttc_ds is None else f"{ttc_ds // 10:02d}.{ttc_ds % 10}"
+    track = f", {speed} cm/s, ttc {ttc} s\r\n"
     if fault:
-        return f"frame {frame:03d}: camera fault\r\n"
+        return f"frame {frame:03d}: camera fault{track}"
     if not peak.found:
-        return f"frame {frame:03d}: no vehicle\r\n"
+        return f"frame {frame:03d}: no vehicle{track}"
     d = f"{peak.disparity:0{d_digits}d}"
     if config.half_disparities:          # the peak is a step of half a pixel
         d = f"{peak.disparity // 2:0{d_digits}d}.{5 * (peak.disparity % 2)}"
     return (f"frame {frame:03d}: d {d}, {distance_cm:05d} cm, "
-            f"{peak.peak_count:0{p_digits}d} peaks\r\n")
+            f"{peak.peak_count:0{p_digits}d} peaks{track}")
 
 
 def stored_triplet(config, distance_m=TEST_DISTANCE_M):
