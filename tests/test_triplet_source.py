@@ -15,10 +15,9 @@ def triplet(shape=(4, 6), seed=0):
     return tuple(rng.integers(0, 256, shape, dtype=np.uint8) for _ in range(3))
 
 
-@pytest.mark.parametrize("divisor, h_blank, v_blank", [(4, 1, 1), (6, 5, 3)])
-def test_plays_the_three_images_over_and_over(divisor, h_blank, v_blank):
-    images = triplet()
-    source = TripletSource(images, pixel_divisor=divisor, h_blank=h_blank, v_blank=v_blank)
+def play(source, frames):
+    """Every camera's pixels through a camera port for ``frames`` frames; also the cycle of
+    each, the index of each frame's first pixel and the left camera's frame starts."""
     m = Module()
     m.submodules.source = source
     ports = {}
@@ -32,7 +31,7 @@ def test_plays_the_three_images_over_and_over(divisor, h_blank, v_blank):
     starts = []
 
     async def testbench(ctx):
-        for cycle in range(3 * source.cycles_per_frame):
+        for cycle in range(frames * source.cycles_per_frame):
             await ctx.tick()
             for name in CAMERAS:
                 o = ports[name].o
@@ -45,6 +44,14 @@ def test_plays_the_three_images_over_and_over(divisor, h_blank, v_blank):
                     cycles[name].append(cycle)
 
     simulate(m, testbench)
+    return out, cycles, firsts, starts
+
+
+@pytest.mark.parametrize("divisor, h_blank, v_blank", [(4, 1, 1), (6, 5, 3)])
+def test_plays_the_three_images_over_and_over(divisor, h_blank, v_blank):
+    images = triplet()
+    source = TripletSource(images, pixel_divisor=divisor, h_blank=h_blank, v_blank=v_blank)
+    out, cycles, firsts, starts = play(source, 3)
     for name, image in zip(CAMERAS, images):
         pixels = [int(v) for v in image.reshape(-1)]
         assert out[name][:2 * len(pixels)] == pixels * 2, name
@@ -58,6 +65,17 @@ def test_plays_the_three_images_over_and_over(divisor, h_blank, v_blank):
     assert len(starts) >= 2
 
 
+def test_plays_a_few_triplets_in_turn():
+    frames = [triplet(seed=k) for k in range(3)]
+    source = TripletSource(frames, h_blank=1, v_blank=1)
+    assert (source.triplets, source.shape) == (3, (4, 6))
+    out, _, firsts, _ = play(source, 5)
+    for k, name in enumerate(CAMERAS):
+        pixels = [int(v) for frame in frames for v in frame[k].reshape(-1)]
+        assert out[name][:len(pixels) + 24] == pixels + pixels[:24], name   # and round again
+        assert firsts[name][:4] == [0, 24, 48, 72], name
+
+
 def test_images_are_checked():
     message = r"^Images must be three 2-D uint8 arrays of one shape, left, centre and right$"
     with pytest.raises(TypeError, match=message):
@@ -66,6 +84,12 @@ def test_images_are_checked():
         TripletSource((*triplet()[:2], np.zeros((4, 7), np.uint8)))
     with pytest.raises(TypeError, match=message):
         TripletSource(tuple(i.astype(np.uint16) for i in triplet()))
+    with pytest.raises(TypeError, match=message):
+        TripletSource([triplet(), triplet()[:2]])
+    with pytest.raises(TypeError, match=message):
+        TripletSource([])
+    with pytest.raises(TypeError, match=r"^The triplets must all be of one shape$"):
+        TripletSource([triplet(), triplet((5, 6))])
 
 
 def test_divisor_and_blanking_are_checked():
