@@ -4,24 +4,46 @@ board (:mod:`trinocular.hdl.ulx3s` puts it on the ULX3S)."""
 
 from dataclasses import dataclass
 
-from amaranth.hdl import Cat, Module, Signal
+from amaranth.hdl import Cat, Module, Mux, Signal
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
 from .camera_port import MIN_PIXEL_DIVISOR, CameraPort, camera_signature
 from .config import require_config
 from .core import CAMERAS, StereoCore
-from .ov7670 import OV7670Port, ov7670_signature
+from .matcher import FRAME_BITS
+from .ov7670 import VGA_FRAME_PCLKS, OV7670Port, ov7670_signature
 from .ov7670_setup import ov7670_table
 from .result_line import ResultLine
 from .sccb import SCCBMaster
+from .tracker import MAX_AGE_LIMIT, GapTracker, TrackerParams
 from .triplet_source import TripletSource
+from .ttc import TimeToCollision
 from .uart import UARTTransmitter
 
-__all__ = ["BoardTop", "LED_COUNT", "OV7670Setup", "sccb_signature"]
+__all__ = ["BoardTop", "LED_COUNT", "LED_WARNING", "LED_FOUND", "DISPARITY_LEDS", "OV7670Setup",
+           "sccb_signature", "frames_elapsed", "DEFAULT_FPS", "DEFAULT_TTC_WARNING_S"]
 
-#: LEDs driven: the nearest disparity's seven low bits and, on the last, `found`.
+#: LEDs driven: the nearest disparity's six low bits (LEDs 0–5), the time-to-collision warning
+#: (LED 6) and `found` (LED 7).
 LED_COUNT = 8
+DISPARITY_LEDS = 6
+LED_WARNING = 6
+LED_FOUND = 7
+#: The tracker's frames per second unless told (the paper's rate).
+DEFAULT_FPS = 10.0
+#: The time to collision (seconds) below which LED 6 warns, unless told.
+DEFAULT_TTC_WARNING_S = 2.0
+#: Largest ``elapsed`` the board gives the tracker.
+MAX_ELAPSED = MAX_AGE_LIMIT + 1
+
+
+def frames_elapsed(frame, last):
+    """The ``elapsed`` the board gives the tracker for a result of frame number ``frame`` after
+    one of frame ``last`` (0 before the first): ``(frame − last) mod 256`` (the core's numbers
+    are 8 bits), at most 15 (the tracker's input; more than ``max_age`` + 1 drops a track
+    alike). Frames the core did not report in between are misses."""
+    return min((frame - last) % (1 << FRAME_BITS), MAX_ELAPSED)
 
 
 def sccb_signature():
@@ -61,6 +83,12 @@ class OV7670Setup:
                           byte_order=self.byte_order, vsync_negative=self.vsync_negative,
                           glitch_cycles=self.glitch_cycles)
 
+    def frames_per_second(self, xclk_hz):
+        """The sensors' frame rate with ``xclk_hz`` on XCLK: a VGA frame
+        (:data:`~.ov7670.VGA_FRAME_PCLKS`) at PCLK = XCLK / ``clock_prescale``, as the datasheet
+        gives it (15.6 at 25 MHz and the default prescaler)."""
+        return xclk_hz / self.clock_prescale / VGA_FRAME_PCLKS
+
     def master(self):
         """An SCCB master that checks the sensor's ID and writes its table."""
         table = ov7670_table(clock_hz=self.clock_hz, clock_prescale=self.clock_prescale,
@@ -83,17 +111,25 @@ class BoardTop(wiring.Component):
     stopped. With ``test_images``, a
     :class:`~.triplet_source.TripletSource` plays the three stored images instead (through the
     same camera ports), so the board shows a result without cameras; the choice is made when
-    the design is built. The D / V / M map is not used (``o`` is always ready); after each
-    frame the core takes, :class:`~.result_line.ResultLine` sends ``frame NNN: d DDD, CCCCC cm,
-    PPPPP peaks`` (or ``frame NNN: no vehicle``, or ``frame NNN: camera fault``) over the UART,
-    and the LEDs show the nearest disparity (LEDs 0–6, its low seven bits) and whether a
-    vehicle was found (LED 7).
+    the design is built. The D / V / M map is not used (``o`` is always ready).
+
+    Each frame's result goes to a :class:`~.tracker.GapTracker` (with ``fps``; ``elapsed``
+    from the frame numbers, :func:`frames_elapsed`: frames the core did not report are misses)
+    and its track to a :class:`~.ttc.TimeToCollision`; then :class:`~.result_line.ResultLine`
+    sends ``frame NNN: d DDD, CCCCC cm, PPPPP peaks, ±SSSSS cm/s, ttc TT.T s`` (or ``frame
+    NNN: no vehicle, …``, or ``frame NNN: camera fault, …``, with the same tail; dashes for
+    a speed or a time to collision there is none of) over the UART. The LEDs show the nearest
+    disparity (LEDs 0–5, its step's low six bits), the warning (LED 6: a time to collision
+    under ``ttc_warning_s``; held until the next frame's) and whether a vehicle was found
+    (LED 7).
 
     Parameters
     ----------
     config : StereoConfig
-    test_images : three 2-D uint8 arrays of the configuration's size, or None
-        The stored triplet (left, centre, right); ``None`` for the camera ports.
+    test_images : three 2-D uint8 arrays of the configuration's size, a sequence of such
+        triplets, or None
+        The stored triplet (left, centre, right), or triplets played in turn; ``None`` for the
+        camera ports.
     baud_divisor : int
         Clock cycles per UART bit (217: 115 200 baud at 25 MHz).
     pixel_divisor : int
@@ -101,6 +137,13 @@ class BoardTop(wiring.Component):
         :data:`~.camera_port.MIN_PIXEL_DIVISOR`, even).
     sensors : OV7670Setup or None
         Three OV7670 sensors instead of parallel camera ports.
+    fps : float
+        The cameras' frames per second (all of them, not only those the core takes), the
+        tracker's time scale (:data:`DEFAULT_FPS`, 10, the paper's rate: ``trinocular build``
+        passes the source's own rate, see docs/board.md).
+    ttc_warning_s : float
+        LED 6 warns of a time to collision below this (seconds, 0 … 100, rounded to tenths;
+        :data:`DEFAULT_TTC_WARNING_S`, 2 s).
 
     Members
     -------
@@ -118,25 +161,32 @@ class BoardTop(wiring.Component):
     TypeError
         ``config`` is not a :class:`StereoConfig`; test images of another size; both test
         images and sensors.
+    ValueError
+        ``fps`` outside ``1/256 … 255``; ``ttc_warning_s`` outside ``0 … 100``.
     """
 
     def __init__(self, config, *, test_images=None, baud_divisor=217,
-                 pixel_divisor=MIN_PIXEL_DIVISOR, sensors=None):
+                 pixel_divisor=MIN_PIXEL_DIVISOR, sensors=None, fps=DEFAULT_FPS,
+                 ttc_warning_s=DEFAULT_TTC_WARNING_S):
         self._config = require_config(config)
         if sensors is not None and not isinstance(sensors, OV7670Setup):
             raise TypeError(f"Sensors must be an OV7670Setup, not {sensors!r}")
         if sensors is not None and test_images is not None:
             raise TypeError("A board takes test images or sensors, not both")
         self.sensors = sensors
+        self.source = None
         if test_images is not None:
-            shape = test_images[0].shape
+            self.source = TripletSource(test_images, pixel_divisor=pixel_divisor)
+            shape = self.source.shape
             if shape != (config.height, config.width):
                 raise TypeError(f"Test images must be {config.height} x {config.width} (height "
                                 f"x width) like the configuration, not {shape[0]} x {shape[1]}")
         self.core = StereoCore(config)
-        self.source = None
-        if test_images is not None:
-            self.source = TripletSource(test_images, pixel_divisor=pixel_divisor)
+        self.fps = fps
+        self.tracker_params = TrackerParams(fps=fps)
+        self.tracker = GapTracker(config, self.tracker_params)
+        self.ttc = TimeToCollision(self.tracker_params, ttc_warning_s)
+        self.ttc_warning_s = ttc_warning_s
         self.uart = UARTTransmitter(baud_divisor)
         self.line = ResultLine(config)
         members = {"tx": Out(1), "leds": Out(LED_COUNT)}
@@ -156,6 +206,8 @@ class BoardTop(wiring.Component):
         m = Module()
         core, line, uart = self.core, self.line, self.uart
         m.submodules.core = core
+        m.submodules.tracker = self.tracker
+        m.submodules.ttc = self.ttc
         m.submodules.result_line = line
         m.submodules.uart = uart
         if self.source is not None:
@@ -174,16 +226,47 @@ class BoardTop(wiring.Component):
             self._sccb(m, line)
         m.d.comb += [
             core.o.ready.eq(1),
-            line.result.eq(core.result),
-            line.done.eq(core.done),
-            line.fault.eq(core.fault),
-            line.frame.eq(core.frame),
             self.tx.eq(uart.tx),
-            self.leds.eq(core.result.nearest_disparity[:LED_COUNT - 1]),
-            self.leds[LED_COUNT - 1].eq(core.result.found),
+            self.leds[:DISPARITY_LEDS].eq(core.result.nearest_disparity[:DISPARITY_LEDS]),
+            self.leds[LED_WARNING].eq(self.ttc.o.payload.warning),
+            self.leds[LED_FOUND].eq(core.result.found),
         ]
+        self._track(m)
         wiring.connect(m, line.o, uart.i)
         return m
+
+    def _track(self, m):
+        """Each result through the tracker and the time to collision into the result line: the
+        result, its fault and its frame number held for the line from the core's ``done``."""
+        core, tracker, ttc, line = self.core, self.tracker, self.ttc, self.line
+        result = Signal.like(core.result)
+        fault = Signal()
+        frame = Signal(FRAME_BITS)
+        last = Signal(FRAME_BITS)           # the frame of the result before (0: none yet)
+        gap = Signal(FRAME_BITS)
+        m.d.comb += gap.eq(core.frame - last)
+        with m.If(core.done):
+            m.d.sync += [result.eq(core.result), fault.eq(core.fault), frame.eq(core.frame),
+                         last.eq(core.frame)]
+        # The tracker and the time to collision take some hundred cycles, the core's results
+        # come a frame apart: the tracker is always ready for the next.
+        p = tracker.i.payload
+        m.d.comb += [
+            tracker.i.valid.eq(core.done),
+            p.found.eq(core.result.found),
+            p.fault.eq(core.fault),
+            p.disparity.eq(core.result.nearest_disparity),
+            p.distance_cm.eq(core.result.distance_cm),
+            p.elapsed.eq(Mux(gap > MAX_ELAPSED, MAX_ELAPSED, gap)),
+        ]
+        wiring.connect(m, tracker.o, ttc.i)
+        m.d.comb += [
+            line.done.eq(ttc.o.valid),
+            line.result.eq(result),
+            line.fault.eq(fault),
+            line.frame.eq(frame),
+            line.track.eq(ttc.o.payload),
+        ]
 
     def _sccb(self, m, line):
         """The sensors' SCCB masters on their buses, and a line for each whose set-up failed,

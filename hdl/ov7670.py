@@ -8,11 +8,15 @@ from amaranth.lib.wiring import In, Out
 from .raster import input_layout, raster_signature
 
 __all__ = ["OV7670Port", "ov7670_signature", "min_pclk_divisor", "MIN_PCLK_DIVISOR",
-           "BYTE_ORDERS", "GEOMETRY_ERROR_BITS"]
+           "BYTE_ORDERS", "GEOMETRY_ERROR_BITS", "VGA_FRAME_PCLKS"]
 
 #: The YUV 4:2:2 byte orders the port reads (TSLB[3], COM13[0] = 1, 0 gives UYVY, the
 #: sensor's default; 0, 0 gives YUYV), and for each the byte of a pixel's two that is its Y.
 BYTE_ORDERS = {"UYVY": 1, "YUYV": 0}
+
+#: PCLK periods of a VGA frame in YUV 4:2:2 (the datasheet's: 510 lines of 784 tP, 2 PCLK each):
+#: at a 12.5 MHz PCLK, 15.6 frames/s.
+VGA_FRAME_PCLKS = 510 * 1568
 
 #: Width of :attr:`OV7670Port.geometry_errors` (it saturates).
 GEOMETRY_ERROR_BITS = 8

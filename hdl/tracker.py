@@ -68,7 +68,7 @@ from .tables import DISTANCE_BITS
 
 __all__ = ["TrackerParams", "GapTracker", "tracker_tables", "tracker_input_layout",
            "tracker_output_layout", "alpha_beta", "check_fixed_params", "FRACTION_BITS",
-           "GAIN_BITS", "MAX_AGE_LIMIT", "HITS_MAX"]
+           "GAIN_BITS", "MAX_AGE_LIMIT", "HITS_MAX", "MAX_FPS"]
 
 #: Fraction bits of the gap and its rate (cm·2⁸).
 FRACTION_BITS = 8
@@ -85,6 +85,8 @@ SPEED_BITS = 16
 HITS_MAX = 15
 #: Width of ``FPS_Q8`` (fps up to 255).
 FPS_BITS = 16
+#: The highest frame rate the unit takes.
+MAX_FPS = 255
 
 
 @dataclass(frozen=True)
@@ -143,8 +145,8 @@ def check_fixed_params(params):
     if params.max_age > MAX_AGE_LIMIT:
         raise ValueError(f"max_age must be at most {MAX_AGE_LIMIT} for the fixed-point "
                          f"tracker, not {params.max_age}")
-    if not 1 / 256 <= params.fps <= 255:
-        raise ValueError(f"fps must be within 1/256 … 255 for the fixed-point tracker, not "
+    if not 1 / 256 <= params.fps <= MAX_FPS:
+        raise ValueError(f"fps must be within 1/256 … {MAX_FPS} for the fixed-point tracker, not "
                          f"{params.fps}")
 
 

@@ -344,7 +344,7 @@ def cmd_synth(args):
 
 
 def cmd_build(args):
-    from .flows.build import build_bitstream
+    from .flows.build import build_bitstream, check_tracking
 
     # At the sensors' 100 MHz the paper matcher does not close timing on the LFE5U-85F (92.8
     # MHz, docs/board.md): the streaming matcher is their default (over the preset's choice).
@@ -358,9 +358,11 @@ def cmd_build(args):
     if args.distance <= 0:
         raise InputError(f"--distance must be a positive number of metres, not "
                          f"{args.distance:g}")
+    check_tracking(args.fps, args.ttc_warning)
     out = check_out_dir(args.out)
     result = build_bitstream(config, out, board=args.board, source=args.source,
-                             camera=args.camera, distance_m=args.distance)
+                             camera=args.camera, distance_m=args.distance, fps=args.fps,
+                             ttc_warning_s=args.ttc_warning)
     print(f"wrote {result['bitstream']}: Fmax {result['fmax_mhz']:.1f} MHz for the "
           f"{result['system_clock_mhz']:g} MHz clock; program with openFPGALoader -b ulx3s "
           f"{result['bitstream']}")
@@ -528,13 +530,16 @@ def build_parser():
     add_config_flags(p)
     p.set_defaults(func=cmd_synth)
 
+    from ..hdl.board import DEFAULT_TTC_WARNING_S
     from .flows.build import BOARDS, CAMERA_KINDS, SOURCES
     from .gateware.board import TEST_DISTANCE_M
     p = sub.add_parser("build", help="build a bitstream of the board top (ULX3S)",
                        description="Build the board top for the ULX3S (ECP5-85F) with the "
                                    "yowasp tools: the stereo core with three camera ports on "
-                                   "the GPIO header, or the stored test triplet, a UART line "
-                                   "per frame (115200 8N1) and the nearest disparity on the "
+                                   "the GPIO header, or the stored test triplet, the gap "
+                                   "tracker, a UART line per frame (115200 8N1: the result, "
+                                   "closing speed, time to collision) and the nearest "
+                                   "disparity, a time-to-collision warning and found on the "
                                    "LEDs. Writes DIR/trinocular_ulx3s.bit and DIR/build.json.")
     p.add_argument("--board", choices=BOARDS, default="ulx3s",
                    help="the board (default %(default)s)")
@@ -548,6 +553,13 @@ def build_parser():
                         "unless --matcher says otherwise (docs/board.md; default %(default)s)")
     p.add_argument("--distance", type=parse_float, default=TEST_DISTANCE_M, metavar="M",
                    help="lead vehicle distance of the stored triplet (default %(default)g)")
+    p.add_argument("--fps", type=parse_float, default=None, metavar="F",
+                   help="the cameras' frames per second, the tracker's time scale (default: "
+                        "the source's, 91.8 for the 256x256 test source, 15.6 for OV7670 "
+                        "sensors, 10 for parallel cameras)")
+    p.add_argument("--ttc-warning", type=parse_float, default=DEFAULT_TTC_WARNING_S,
+                   metavar="S", help="LED 6 warns of a time to collision below S seconds "
+                                     "(0 … 100; default %(default)g)")
     p.add_argument("--out", default="build", metavar="DIR",
                    help="output folder (default %(default)s)")
     add_config_flags(p)

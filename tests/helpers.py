@@ -22,7 +22,7 @@ from trinocular.hdl.tables import distance_table
 from trinocular.sim import cli, model
 from trinocular.sim.analysis.track import FixedTracker
 from trinocular.sim.flows.synth import frame_period_cycles
-from trinocular.sim.gateware.board import result_line
+from trinocular.sim.gateware.board import BoardTracker, result_line
 from trinocular.sim.gateware.stimulus import raster
 from trinocular.sim.gateware.units import run_post_filter
 from trinocular.sim.result import SUPPORT_MAPS
@@ -42,12 +42,33 @@ BOARD = StereoConfig.preset("half", width=48, height=32, max_disparity=8, focal_
 DISTANCE_M = 15.0
 
 
-def expected_line(config, images, frame):
-    """The line the board sends for ``images`` as frame ``frame``, and the model's peak."""
-    model_result = model.run_model(config, *images)
-    peak = model_result.peak
-    cm = int(distance_table(config)[peak.disparity]) if peak.found else 0
-    return result_line(config, frame, peak, cm), peak
+def expected_lines(config, frames, triplets, faults=(), **board):
+    """The lines the board sends for the results the core reported, of the frame numbers
+    ``frames`` in order (those in ``faults`` spoilt), with frame ``k`` showing triplet
+    ``(k − 1) mod n`` of ``triplets`` (as the test source plays them): the model's result of
+    each, through the model's tracker fed as the board feeds its own (``board``: ``fps``,
+    ``ttc_warning_s`` as BoardTop takes them). Returns ``(line, track, peak)`` per frame (track
+    a ``BoardTrack``)."""
+    tracker = BoardTracker(config, **board)
+    peaks = {}
+    out = []
+    for frame in frames:
+        k = (frame - 1) % len(triplets)
+        if k not in peaks:
+            peaks[k] = model.run_model(config, *triplets[k]).peak
+        peak = peaks[k]
+        cm = int(distance_table(config)[peak.disparity]) if peak.found else 0
+        fault = frame in faults
+        track = tracker.update(frame, peak, cm, fault)
+        out.append((result_line(config, frame, peak, cm, fault, track.speed_cms, track.ttc_ds),
+                    track, peak))
+    return out
+
+
+def frame_number(line):
+    """The frame number a board line starts with."""
+    assert line.startswith("frame "), line
+    return int(line[len("frame "):len("frame ") + 3])
 
 
 def trinocular_exe():

@@ -7,10 +7,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from trinocular.hdl.board import LED_COUNT, BoardTop, OV7670Setup
+from trinocular.hdl.board import (
+    DISPARITY_LEDS,
+    LED_FOUND,
+    LED_WARNING,
+    BoardTop,
+    OV7670Setup,
+    frames_elapsed,
+)
 from trinocular.hdl.config import StereoConfig
-from trinocular.sim.flows.build import NAME, board_design, pin_constraints
-from trinocular.sim.gateware.board import run_board, stored_triplet
+from trinocular.sim.flows.build import NAME, board_design, pin_constraints, source_fps
+from trinocular.sim.gateware.board import run_board, stored_triplet, watch_board
 from trinocular.sim.model import run_model
 
 from helpers import (
@@ -18,31 +25,42 @@ from helpers import (
     DISTANCE_M,
     FLOW_TIMEOUT,
     assert_one_line_error,
-    expected_line,
+    expected_lines,
+    frame_number,
     trinocular,
 )
 
 CONSTRAINTS = Path(__file__).resolve().parents[1] / "constraints"
 
 
+def leds_of(peak, warning=False):
+    """The LEDs after a frame: the step's low six bits, the warning, found."""
+    return ((peak.disparity & ((1 << DISPARITY_LEDS) - 1)) | (warning << LED_WARNING) |
+            (peak.found << LED_FOUND))
+
+
 @pytest.fixture(scope="module")
 def board_run():
     images = stored_triplet(BOARD, DISTANCE_M)
     board = BoardTop(BOARD, test_images=images, baud_divisor=4)
-    text, leds = run_board(board, lines=2)
-    return images, text, leds
+    return images, watch_board(board, lines=2)
 
 
 def test_uart_lines_are_the_models_result(board_run):
-    images, text, _ = board_run
-    first, second = text.splitlines(keepends=True)
-    want, peak = expected_line(BOARD, images, frame=1)
+    images, run = board_run
+    first, second = run["lines"]
+    # Every result the core reported has its line (the UART is faster than the frames).
+    frames = [frame for frame, _ in run["reported"]]
+    assert [frame_number(line) for line in run["lines"]] == frames[:2]
+    (want, _, peak), (then, track, _) = expected_lines(BOARD, frames[:2], [images])
     assert peak.found                       # a line with numbers in it
     assert first == want
-    # The next frame the core takes is a later one of the same triplet: the same result.
-    frame = int(second[len("frame "):len("frame ") + 3])
-    assert frame > 1
-    assert second == expected_line(BOARD, images, frame)[0]
+    # The next frame the core takes is a later one of the same triplet: the same result, and
+    # the tracker's second measurement: a speed of zero, no time to collision.
+    assert frames[1] > 1
+    assert second == then
+    assert (track.speed_cms, track.ttc_ds) == (0, None)
+    assert second.endswith(", +00000 cm/s, ttc --.- s\r\n")
 
 
 def test_uart_line_with_half_disparities():
@@ -51,16 +69,49 @@ def test_uart_line_with_half_disparities():
     images = stored_triplet(config, DISTANCE_M)
     board = BoardTop(config, test_images=images, baud_divisor=4)
     text, leds = run_board(board, lines=1)
-    want, peak = expected_line(config, images, frame=1)
+    [(want, _, peak)] = expected_lines(config, [1], [images])
     assert peak.found and text == want
     assert f"d {peak.disparity // 2}.{5 * (peak.disparity % 2)}, " in text
-    assert leds == peak.disparity | (1 << (LED_COUNT - 1))     # the step, and found
+    assert leds == leds_of(peak)            # the step, and found
 
 
 def test_leds_show_the_nearest_disparity_and_found(board_run):
-    images, _, leds = board_run
+    images, run = board_run
     peak = run_model(BOARD, *images).peak
-    assert leds == peak.disparity | (peak.found << (LED_COUNT - 1))
+    assert run["leds"] == [leds_of(peak)] * 2       # no time to collision: no warning
+
+
+#: An approach at 1 m a frame (5 m/s at 5 frames/s) from 15 m, as the test source plays it,
+#: in a frame narrower than BOARD's (the model still finds the vehicle in each) for a shorter
+#: simulation.
+APPROACH = BOARD.replace(width=40, height=24)
+APPROACH_M = (15.0, 14.0, 13.0, 12.0, 11.0)
+APPROACH_FPS = 5.0
+
+
+def test_approach_gives_the_models_speed_time_to_collision_and_warning():
+    # The core takes every other frame of the source (each frame ends after the next has
+    # begun): the tracker sees frames 1, 3, 5 with the frames between as misses.
+    triplets = [stored_triplet(APPROACH, d) for d in APPROACH_M]
+    board = BoardTop(APPROACH, test_images=triplets, baud_divisor=4, fps=APPROACH_FPS)
+    run = watch_board(board, lines=3)
+    frames = [frame for frame, _ in run["reported"]][:3]
+    assert frames == [1, 3, 5]
+    assert [frame_number(line) for line in run["lines"]] == frames
+    want = expected_lines(APPROACH, frames, triplets, fps=APPROACH_FPS)
+    assert run["lines"] == [line for line, _, _ in want]
+    tracks = [track for _, track, _ in want]
+    # The model's approach: a speed from the second measurement, a time to collision above
+    # the 2 s threshold, then one below it; LED 6 warns on the last alone.
+    assert tracks[0].speed_cms is None and tracks[1].ttc_ds > 20 > tracks[2].ttc_ds
+    assert [track.warning for track in tracks] == [False, False, True]
+    assert run["leds"] == [leds_of(peak, track.warning) for _, track, peak in want]
+
+
+def test_frames_elapsed_counts_modulo_256_up_to_15():
+    assert [frames_elapsed(f, last) for f, last in
+            ((1, 0), (3, 1), (0, 255), (2, 250), (17, 1), (200, 1), (5, 5))] == \
+        [1, 2, 1, 8, 15, 15, 0]
 
 
 def test_no_vehicle_line():
@@ -69,7 +120,7 @@ def test_no_vehicle_line():
     flat = tuple(np.full((24, 32), 90, np.uint8) + rng.integers(0, 2, (24, 32), dtype=np.uint8)
                  for _ in range(3))
     text, leds = run_board(BoardTop(config, test_images=flat, baud_divisor=4))
-    assert text == "frame 001: no vehicle\r\n"
+    assert text == "frame 001: no vehicle, ------ cm/s, ttc --.- s\r\n"
     assert leds == 0
 
 
@@ -117,7 +168,7 @@ def test_build_writes_a_bitstream_that_should_print_the_models_line(tmp_path):
     bitstream = out / "trinocular_ulx3s.bit"
     assert bitstream.stat().st_size > 100_000            # an LFE5U-85F image, compressed
     report = json.loads((out / "build.json").read_text())
-    want, _ = expected_line(BOARD, stored_triplet(BOARD, DISTANCE_M), frame=1)
+    [(want, _, _)] = expected_lines(BOARD, [1], [stored_triplet(BOARD, DISTANCE_M)])
     assert report["expected_line"] == want.rstrip("\r\n")
     assert report["expected_line"] in proc.stdout
     assert report["fmax_mhz"] >= report["clock_mhz"] == 25
@@ -145,6 +196,26 @@ def test_build_errors_are_one_line(tmp_path):
                           "exists and is not a directory")
     assert_one_line_error(trinocular("build", "--distance", "0"), "--distance must be")
     assert_one_line_error(trinocular("build", "--source", "usb"), "invalid choice")
+    assert_one_line_error(trinocular("build", "--fps", "300"),
+                          "--fps must be within 1/256 … 255 for the fixed-point tracker, not 300")
+    assert_one_line_error(trinocular("build", "--fps", "0"),
+                          "--fps must be a positive number, not 0")
+    assert_one_line_error(trinocular("build", "--ttc-warning", "-1"),
+                          "--ttc-warning must be a number of seconds within 0 … 100, not -1")
+
+
+def test_the_board_designs_track_at_their_sources_frame_rates():
+    # The test source: 25 MHz over 4 clocks a pixel, (256 + 8) × (256 + 2) pixels a frame (a
+    # 48 × 32 one would be 3283/s: the tracker's most, 255); the OV7670s: 12.5 MHz PCLK over
+    # 510 × 1568 a frame; parallel cameras: the default 10.
+    assert source_fps(StereoConfig()) == 25e6 / (4 * 264 * 258)
+    rates = {(source, camera): board_design(BOARD, source=source, camera=camera)[1].board.fps
+             for source, camera in (("test", "parallel"), ("cameras", "ov7670"),
+                                    ("cameras", "parallel"))}
+    assert rates == {("test", "parallel"): 255, ("cameras", "ov7670"): 12.5e6 / (510 * 1568),
+                     ("cameras", "parallel"): 10.0}
+    board = board_design(BOARD, fps=7.5, ttc_warning_s=1.5)[1].board
+    assert (board.tracker_params.fps, board.ttc.warning_ds) == (7.5, 15)
 
 
 def test_the_ov7670_board_design_has_the_sensors_pins_and_the_pll():

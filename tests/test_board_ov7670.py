@@ -14,7 +14,7 @@ from trinocular.sim.gateware.ov7670_model import GeometryFault, OV7670Model, Sen
 from trinocular.sim.gateware.sccb_model import OV7670SCCBModel
 from trinocular.sim.gateware.stimulus import simulate
 
-from helpers import BOARD, DISTANCE_M, expected_line
+from helpers import BOARD, DISTANCE_M, expected_lines
 
 #: Sensors two pixels wider and a line taller than the core's frame (the port crops the
 #: centre), a slow system clock (so that the set-up's waits are a few thousand cycles), SCL at
@@ -71,7 +71,9 @@ def two_frames():
 
 def test_ov7670_board_frames_to_uart_lines(two_frames):
     text, images, buses = two_frames
-    want = "".join(expected_line(BOARD, images, frame)[0] for frame in (1, 2))
+    # The sensors' frames come one after another and the core takes both; at the board's
+    # 10 frames/s the tracker has a speed (zero) from the second.
+    want = "".join(line for line, _, _ in expected_lines(BOARD, [1, 2], [images]))
     assert text == want
     # Each sensor was set up: its product ID read, the whole table written in order.
     table = ov7670_table(clock_hz=SETUP.clock_hz, clock_prescale=SETUP.clock_prescale)
@@ -83,7 +85,7 @@ def test_ov7670_board_frames_to_uart_lines(two_frames):
 
 def test_ov7670_board_sensor_not_answering_gets_a_line():
     text, images, buses = run_board(frames=1, absent=("center",), lines=2)
-    assert text == "camera 1: set-up failed\r\n" + expected_line(BOARD, images, 1)[0]
+    assert text == "camera 1: set-up failed\r\n" + expected_lines(BOARD, [1], [images])[0][0]
     assert buses[1].writes == [] and buses[0].writes and buses[2].writes
 
 
@@ -94,4 +96,6 @@ def test_ov7670_board_wrong_geometry_is_a_camera_fault():
     # while it is busy and is not taken.) Frame 3 is the model's again.
     faults = {"right": {0: GeometryFault("short_line", line=5, count=2)}}
     text, images, _ = run_board(frames=3, faults=faults, lines=2)
-    assert text == "frame 001: camera fault\r\n" + expected_line(BOARD, images, 3)[0]
+    [fault, (line, _, _)] = expected_lines(BOARD, [1, 3], [images], faults=(1,))
+    assert fault[0] == "frame 001: camera fault, ------ cm/s, ttc --.- s\r\n"
+    assert text == fault[0] + line
