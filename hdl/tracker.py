@@ -47,7 +47,8 @@ round(6/(n(n + 1))/Δ·2¹⁶)`` (``n = 2``: the line through two points). ``GAT
 ``round(100·f·B·g/d²)`` cm, the gap a disparity error of ``g = gate_px + gate_fraction·d``
 pixels spans. Outputs: ``gap_cm = x >> 8``; the closing
 speed ``−v·FPS_Q8 >> 16`` cm/s (``FPS_Q8 = round(256·fps)``), saturated to 16 bits signed,
-``speed_valid`` once ``hits ≥ 2``. The time to collision (a division) is left to the host.
+``speed_valid`` once ``hits ≥ 2``. The time to collision (a division) is not this unit's:
+:class:`~.ttc.TimeToCollision` after it gives it on the board.
 
 Differences from the floating-point tracker: the gains are the steady state's or the
 growing-memory start's (the float filter's follow its covariance from a wide speed

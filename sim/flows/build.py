@@ -37,7 +37,7 @@ def source_fps(config, source="test", camera="parallel"):
     """The frames per second a board design's cameras send, the tracker's time scale: the
     test source's at the 25 MHz oscillator (each frame's pixels and blanking,
     :attr:`~trinocular.hdl.triplet_source.TripletSource.cycles_per_frame`; at most the
-    tracker's 255, which frames smaller than about 100 × 100 would exceed: the stored triplet
+    tracker's 255, which frames smaller than about 150 × 150 would exceed: the stored triplet
     stands still, so its speed is zero at any rate), the OV7670 sensors'
     (:meth:`~trinocular.hdl.board.OV7670Setup.frames_per_second` with the 25 MHz XCLK), or for
     parallel cameras, whose rate the board cannot know, the default 10."""
