@@ -41,8 +41,8 @@ MAX_ELAPSED = MAX_AGE_LIMIT + 1
 def frames_elapsed(frame, last):
     """The ``elapsed`` the board gives the tracker for a result of frame number ``frame`` after
     one of frame ``last`` (0 before the first): ``(frame − last) mod 256`` (the core's numbers
-    are 8 bits), at most 15 (the tracker's input; more than ``max_age`` + 1 drops a track
-    alike). Frames the core did not report in between are misses."""
+    are 8 bits), at most 15 (the tracker's input: with the board's ``max_age`` of 5, any gap
+    over 6 drops a track alike). Frames the core did not report in between are misses."""
     return min((frame - last) % (1 << FRAME_BITS), MAX_ELAPSED)
 
 
@@ -248,8 +248,8 @@ class BoardTop(wiring.Component):
         with m.If(core.done):
             m.d.sync += [result.eq(core.result), fault.eq(core.fault), frame.eq(core.frame),
                          last.eq(core.frame)]
-        # The tracker and the time to collision take some hundred cycles, the core's results
-        # come a frame apart: the tracker is always ready for the next.
+        # The tracker and the time to collision take under a hundred cycles, the core's
+        # results come a frame apart: the tracker is always ready for the next.
         p = tracker.i.payload
         m.d.comb += [
             tracker.i.valid.eq(core.done),
