@@ -47,7 +47,8 @@ round(6/(n(n + 1))/Δ·2¹⁶)`` (``n = 2``: the line through two points). ``GAT
 ``round(100·f·B·g/d²)`` cm, the gap a disparity error of ``g = gate_px + gate_fraction·d``
 pixels spans. Outputs: ``gap_cm = x >> 8``; the closing
 speed ``−v·FPS_Q8 >> 16`` cm/s (``FPS_Q8 = round(256·fps)``), saturated to 16 bits signed,
-``speed_valid`` once ``hits ≥ 2``. The time to collision (a division) is left to the host.
+``speed_valid`` once ``hits ≥ 2``. The time to collision (a division) is not this unit's:
+:class:`~.ttc.TimeToCollision` after it gives it on the board.
 
 Differences from the floating-point tracker: the gains are the steady state's or the
 growing-memory start's (the float filter's follow its covariance from a wide speed
@@ -68,7 +69,7 @@ from .tables import DISTANCE_BITS
 
 __all__ = ["TrackerParams", "GapTracker", "tracker_tables", "tracker_input_layout",
            "tracker_output_layout", "alpha_beta", "check_fixed_params", "FRACTION_BITS",
-           "GAIN_BITS", "MAX_AGE_LIMIT", "HITS_MAX"]
+           "GAIN_BITS", "MAX_AGE_LIMIT", "HITS_MAX", "MAX_FPS"]
 
 #: Fraction bits of the gap and its rate (cm·2⁸).
 FRACTION_BITS = 8
@@ -85,6 +86,8 @@ SPEED_BITS = 16
 HITS_MAX = 15
 #: Width of ``FPS_Q8`` (fps up to 255).
 FPS_BITS = 16
+#: The highest frame rate the unit takes.
+MAX_FPS = 255
 
 
 @dataclass(frozen=True)
@@ -143,8 +146,8 @@ def check_fixed_params(params):
     if params.max_age > MAX_AGE_LIMIT:
         raise ValueError(f"max_age must be at most {MAX_AGE_LIMIT} for the fixed-point "
                          f"tracker, not {params.max_age}")
-    if not 1 / 256 <= params.fps <= 255:
-        raise ValueError(f"fps must be within 1/256 … 255 for the fixed-point tracker, not "
+    if not 1 / 256 <= params.fps <= MAX_FPS:
+        raise ValueError(f"fps must be within 1/256 … {MAX_FPS} for the fixed-point tracker, not "
                          f"{params.fps}")
 
 
