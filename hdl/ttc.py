@@ -120,8 +120,8 @@ class TimeToCollision(wiring.Component):
         The tracker's ``o``.
     o : Out(always-ready stream of :func:`ttc_layout`)
         Each input's track with its time to collision, valid for one cycle :attr:`latency`
-        cycles after it (the unit takes one input a frame: it is idle again the cycle after);
-        the payload is held until the next output.
+        cycles after it (the unit takes one input a frame: it is idle again the cycle after;
+        an input while it is busy is lost); the payload is held until the next output.
     """
 
     def __init__(self, params=TrackerParams(), warning_s=2.0):

@@ -53,6 +53,8 @@ def expected_lines(config, frames, triplets, faults=(), **board):
     peaks = {}
     out = []
     for frame in frames:
+        # (The source plays triplets by its own count, the line shows the core's 8-bit number.)
+        assert 0 < frame < 256, "frames past 255 need the source's count, not the line's"
         k = (frame - 1) % len(triplets)
         if k not in peaks:
             peaks[k] = model.run_model(config, *triplets[k]).peak
