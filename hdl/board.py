@@ -22,7 +22,8 @@ from .ttc import TimeToCollision
 from .uart import UARTTransmitter
 
 __all__ = ["BoardTop", "LED_COUNT", "LED_WARNING", "LED_FOUND", "DISPARITY_LEDS", "OV7670Setup",
-           "sccb_signature", "frames_elapsed", "DEFAULT_FPS", "DEFAULT_TTC_WARNING_S"]
+           "sccb_signature", "frames_elapsed", "elapsed_value", "DEFAULT_FPS",
+           "DEFAULT_TTC_WARNING_S"]
 
 #: LEDs driven: the nearest disparity's six low bits (LEDs 0–5), the time-to-collision warning
 #: (LED 6) and `found` (LED 7).
@@ -44,6 +45,12 @@ def frames_elapsed(frame, last):
     are 8 bits), at most 15 (the tracker's input: with the board's ``max_age`` of 5, any gap
     over 6 drops a track alike). Frames the core did not report in between are misses."""
     return min((frame - last) % (1 << FRAME_BITS), MAX_ELAPSED)
+
+
+def elapsed_value(frame, last):
+    """:func:`frames_elapsed` in gateware, of two frame-number values (``FRAME_BITS`` wide)."""
+    step = (frame - last)[:FRAME_BITS]
+    return Mux(step > MAX_ELAPSED, MAX_ELAPSED, step)
 
 
 def sccb_signature():
@@ -243,8 +250,6 @@ class BoardTop(wiring.Component):
         fault = Signal()
         frame = Signal(FRAME_BITS)
         last = Signal(FRAME_BITS)           # the frame of the result before (0: none yet)
-        gap = Signal(FRAME_BITS)
-        m.d.comb += gap.eq(core.frame - last)
         with m.If(core.done):
             m.d.sync += [result.eq(core.result), fault.eq(core.fault), frame.eq(core.frame),
                          last.eq(core.frame)]
@@ -257,7 +262,7 @@ class BoardTop(wiring.Component):
             p.fault.eq(core.fault),
             p.disparity.eq(core.result.nearest_disparity),
             p.distance_cm.eq(core.result.distance_cm),
-            p.elapsed.eq(Mux(gap > MAX_ELAPSED, MAX_ELAPSED, gap)),
+            p.elapsed.eq(elapsed_value(core.frame, last)),
         ]
         wiring.connect(m, tracker.o, ttc.i)
         m.d.comb += [

@@ -6,6 +6,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from amaranth.hdl import Module, Signal
+from amaranth.sim import Simulator
 
 from trinocular.hdl.board import (
     DISPARITY_LEDS,
@@ -13,9 +15,11 @@ from trinocular.hdl.board import (
     LED_WARNING,
     BoardTop,
     OV7670Setup,
+    elapsed_value,
     frames_elapsed,
 )
 from trinocular.hdl.config import StereoConfig
+from trinocular.hdl.matcher import FRAME_BITS
 from trinocular.sim.flows.build import NAME, board_design, pin_constraints, source_fps
 from trinocular.sim.gateware.board import run_board, stored_triplet, watch_board
 from trinocular.sim.model import run_model
@@ -112,6 +116,29 @@ def test_frames_elapsed_counts_modulo_256_up_to_15():
     assert [frames_elapsed(f, last) for f, last in
             ((1, 0), (3, 1), (0, 255), (2, 250), (17, 1), (200, 1), (5, 5))] == \
         [1, 2, 1, 8, 15, 15, 0]
+
+
+def test_the_boards_elapsed_is_frames_elapsed():
+    # The gateware's expression (what BoardTop gives the tracker) against the function the
+    # model's side uses, for every frame number after a few last ones (wrap, cap, zero).
+    m = Module()
+    frame, last = Signal(FRAME_BITS), Signal(FRAME_BITS)
+    elapsed = Signal(8)
+    m.d.comb += elapsed.eq(elapsed_value(frame, last))
+    seen = []
+
+    async def testbench(ctx):
+        for before in (0, 1, 128, 250, 255):
+            for number in range(1 << FRAME_BITS):
+                ctx.set(last, before)
+                ctx.set(frame, number)
+                seen.append((number, before, ctx.get(elapsed)))
+
+    sim = Simulator(m)
+    sim.add_testbench(testbench)
+    sim.run()
+    assert len(seen) == 5 * 256
+    assert [e for _, _, e in seen] == [frames_elapsed(f, b) for f, b, _ in seen]
 
 
 def test_no_vehicle_line():
