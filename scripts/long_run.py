@@ -3,7 +3,7 @@
 
 The cameras run free (each begins frame n in cycle n · T + its offset, or as soon as it is
 through the frame before; T by default the core's frame period or the cameras' frame time with
-their gaps, whichever is longer, plus 256 cycles), with idle cycles before pixels
+their gaps, whichever is longer, plus 64 cycles), with idle cycles before pixels
 (``--gaps``), the map stream held off on a fraction of the cycles (``--stalls``) and, with
 ``--faults``, the README's fault table
 replayed in turn, one fault every ``--fault-every`` frames: a frame cut short, a frame too

@@ -118,10 +118,9 @@ def run_verilator(config, left, center, right, *, gaps=0.0, stalls=0.0, seed=0, 
 
 
 #: Idle cycles the cameras of a whole-sequence run leave between frames beyond the core's
-#: frame period (``frame_period_cycles``). The keep-up configuration's period at 256 × 256 is
-#: measured 140 cycles longer than the formula (``scripts/long_run.py``, docs/gateware.md):
-#: 256 cover it, so that no frame comes before the core can take it.
-SEQUENCE_BLANKING_CYCLES = 256
+#: frame period (``frame_period_cycles``, which is the period measured: ``scripts/long_run.py``
+#: loses no frame at it, docs/gateware.md): a little slack, for the cameras' offsets.
+SEQUENCE_BLANKING_CYCLES = 64
 
 
 def run_sequence(config, triplets, backend, *, progress=False):
