@@ -83,8 +83,8 @@ def cycles_per_frame(config):
 
 def overlapping_period(config, busy):
     """Cycles between frames matched back to back with ``overlap_frames``, each held ``busy``
-    cycles by the post filter after its map (:func:`group_schedule` across frames; the
-    cameras never late).
+    cycles by the post filter after its map (:func:`group_schedule` across frames, every
+    group delivered before its matching may start).
 
     The matcher's rules from frame to frame, cycle for cycle: a frame's matching starts once
     the last block of the frame before has left stage D (``len(MATCH_STAGES) + 1`` cycles

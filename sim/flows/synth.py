@@ -64,8 +64,9 @@ def frame_period_cycles(config):
     :func:`cycles_per_frame`. With it, the next frame is taken while the last is matched, and
     the period is the matcher's schedule from frame to frame
     (:func:`~trinocular.hdl.schedule.overlapping_period`: its pace, ``(H / lanes) · max(S,
-    R)`` at most, and the post filter's busy time after each map, during which the next map
-    waits, with its first row group's result bank), and never under the cameras' ``H · W``:
+    R)``, and on top of it the post filter's busy time after each map, during which the next
+    map waits, and the result bank its first row group shares with the last frame's), never
+    under the cameras' ``H · W``:
     frames arriving faster are dropped whole (tests/test_core.py). The streaming matcher takes
     every frame, one pixel a cycle, and its map waits the same way: ``H · W`` plus the post
     filter's busy time, which frames back to back must leave the FIFOs on average (a few rows
