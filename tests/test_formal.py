@@ -6,8 +6,9 @@ whole schedule to be inductive (the paper matcher's frame-store reads, its frame
 it is checked by bounded model checking from reset, and a cover run shows that a result
 leaves within that bound. Bounded liveness is checked as safety (a frame's map leaves within
 a bound derived from the schedule, exactly: one cycle less fails), and the segment filter
-against its rule written out on a window of its input. A mutated design fails each kind of
-check, with a counterexample.
+against its rule written out on a window of its input, and both matchers' maps against the
+matching rule written out on each element's frame. A mutated design fails each kind of check,
+with a counterexample.
 """
 
 import importlib.util
@@ -28,7 +29,13 @@ from trinocular.hdl.streaming_matcher import (
     pipeline_latency,
     window_delay,
 )
-from trinocular.sim.flows.formal import FrameLatency, SegmentRule, StreamRules, check
+from trinocular.sim.flows.formal import (
+    FrameLatency,
+    MatchRule,
+    SegmentRule,
+    StreamRules,
+    check,
+)
 from trinocular.sim.result import InputError
 
 pytestmark = pytest.mark.formal
@@ -276,6 +283,93 @@ def test_a_segment_filter_off_the_rule_is_caught(old, new, tmp_path):
     assert result.status == "fail"
     assert assertion_at(SegmentRule, "was.data.as_value()") in result.summary
     assert result.trace.exists()
+
+
+#: The matching rule's checks: frames of 8 × 5 (the smallest the configuration takes), one row a
+#: group, three disparity steps matched in one cycle (Dmax 2; with half disparities Dmax 1, the
+#: steps 0, ½ and 1), the cameras in step.
+RULE = StereoConfig.preset("paper", width=8, height=5, lanes=1, max_disparity=2,
+                           min_disparity=0, parallel_disparities=3, max_camera_skew=0)
+RULE_HALF = RULE.replace(max_disparity=1, half_disparities=True)
+RULE_STREAMING = RULE.replace(matcher="streaming", parallel_disparities=1)
+
+#: Where a rule check fails: an element of a map that is not the rule on its frame.
+OFF_RULE = assertion_at(MatchRule, "Assert(~checked | agrees")
+
+
+def rule_check(unit, depth, name, tmp_path, **options):
+    """``unit`` against the matching rule to ``depth`` cycles, asked in the last cycle only
+    (an earlier failure is a later one with idle cycles before the first frame), the
+    cameras without gaps within a frame, the FIFOs and stores as flip-flops."""
+    return check(MatchRule(unit, gaps=False, **options), mode="bmc", depth=depth,
+                 skip=depth - 1, map_memories=True, properties=(), name=name,
+                 work_dir=tmp_path)
+
+
+def paper_rule_depth(config):
+    """A frame's pixels and its map out (the latency bound), and the next frame's first
+    pixels: 84 cycles."""
+    return latency_depth(config, paper_latency_bound(config))
+
+
+@pytest.mark.parametrize("config", [RULE, RULE_HALF], ids=["paper", "half"])
+def test_paper_matcher_maps_are_the_rule_on_their_frames(config, tmp_path):
+    assert_proven(rule_check(Matcher(config), paper_rule_depth(config), "matcher_rule",
+                             tmp_path, frames=1))
+
+
+@pytest.mark.parametrize("config, old, new", [
+    (RULE, "Mux(any_a, first_a, first_b)", "Mux(any_b, first_b, first_a)"),  # smallest hit
+    (RULE, '"center": FrameStore(c, widen=True', '"center": FrameStore(c, widen=False'),
+    (RULE_HALF, "offsets = [(d >> 1, d - (d >> 1)) for d in disparities]",   # a, b swapped
+     "offsets = [(d - (d >> 1), d >> 1) for d in disparities]"),
+], ids=["smallest", "centre_not_widened", "half_steps_swapped"])
+def test_a_paper_matcher_off_the_rule_is_caught(config, old, new, tmp_path):
+    unit = mutant(matcher, old, new).Matcher(config)
+    result = rule_check(unit, paper_rule_depth(config), "matcher_rule_mutant", tmp_path,
+                        frames=1)
+    assert result.status == "fail"
+    assert OFF_RULE in result.summary and result.trace.exists()
+
+
+def test_a_map_leaves_the_paper_matcher_within_the_rule_check(tmp_path):
+    # The depth reaches a frame's last map element (cycle 80 from reset).
+    result = check(MatchRule(Matcher(RULE), frames=1, gaps=False), mode="cover",
+                   depth=paper_rule_depth(RULE), map_memories=True, properties=(),
+                   name="matcher_rule_cover", work_dir=tmp_path)
+    assert result.passed, result.summary
+    assert "reached cover statement" in result.summary
+
+
+def streaming_rule_depth(config):
+    """A frame's pixels and its map out, the next frame's first pixels coming in meanwhile:
+    54 cycles."""
+    return latency_depth(config, streaming_latency_bound(config))
+
+
+def test_streaming_matcher_maps_are_the_rule_on_their_frames(tmp_path):
+    assert_proven(rule_check(StreamingMatcher(RULE_STREAMING),
+                             streaming_rule_depth(RULE_STREAMING), "streaming_rule", tmp_path))
+
+
+@pytest.mark.parametrize("old, new", [
+    ("shrink = column + 1 + b_max > config.width - 1",        # x + b ≤ W − 1, a column early
+     "shrink = column + 1 + b_max >= config.width - 1"),
+    ("Mux(at_start, 0, bits(center[delay + 1]))", "bits(center[delay + 1])"),   # C(y−1, W−1)
+], ids=["row_mask", "centre_across_rows"])
+def test_a_streaming_matcher_off_the_rule_is_caught(old, new, tmp_path):
+    unit = mutant(streaming_matcher, old, new).StreamingMatcher(RULE_STREAMING)
+    result = rule_check(unit, streaming_rule_depth(RULE_STREAMING), "streaming_rule_mutant",
+                        tmp_path)
+    assert result.status == "fail"
+    assert OFF_RULE in result.summary and result.trace.exists()
+
+
+def test_a_rule_check_takes_the_paper_pixel_rule_only():
+    with pytest.raises(ValueError, match="pixel rule .'largest'. only"):
+        MatchRule(StreamingMatcher(RULE_STREAMING.replace(pixel_rule="support")))
+    with pytest.raises(ValueError, match="frames in flight must be 1 or 2, not 3"):
+        MatchRule(Matcher(RULE), frames=3)
 
 
 def test_bad_checks_are_one_line_errors():
