@@ -21,6 +21,7 @@ from .schedule import (
     cycles_per_frame,
     group_schedule,
     matching_cycles_per_group,
+    next_column_top,
 )
 
 __all__ = ["Matcher", "match_layout", "column_top_step", "column_disparities",
@@ -29,7 +30,8 @@ __all__ = ["Matcher", "match_layout", "column_top_step", "column_disparities",
            "matcher_members"]
 
 # The matcher's memories never read a word in the cycle it is written (a group is read only
-# once all its writes are in, a bank only once full, and written only once read out): no
+# once all its writes are in, a bank only once full, and written only once read out; the
+# steps below 0 that pad a column's last block read nothing, see `_match`): no
 # read-before-write emulation (`NO_COLLISIONS`, see `hdl/memories.py`), hence the explicit
 # data registers of their asynchronous read ports.
 
@@ -474,7 +476,7 @@ class Matcher(wiring.Component):
         top = Signal(d_shape)          # the largest disparity of this cycle's block
         column_top = Signal(d_shape)   # top of the column's first block: n(x) − 1
         next_top = Signal(d_shape)
-        m.d.comb += next_top.eq(self._next_column_top(x))
+        m.d.comb += next_top.eq(next_column_top(c, x))
         first_top = column_top_step(c, 0)     # the first column of every group
         bank = s.group[0]
         go = Signal()
@@ -508,9 +510,15 @@ class Matcher(wiring.Component):
                 *[al.eq(base + x + b) for al, (_, b) in zip(a_left, offsets)],    # L(x + b)
                 a_centre.eq(base + x),
             ]
+        # A step below 0 pads a column's last block (its hit is never taken), and its
+        # addresses lie outside the row, in a neighbouring group: L(x + b) of column 0 in the
+        # group before, R(x − a) of the last group's last column past the store's end, in
+        # group 0; with `overlap_frames` the next frame may be writing either (found by the
+        # collisions check, tests/test_formal.py). Its reads are not taken.
         for k in range(p):
-            m.d.comb += [reads_r[k].addr.eq(a_right[k]), reads_r[k].en.eq(valid["A"]),
-                         reads_l[k].addr.eq(a_left[k]), reads_l[k].en.eq(valid["A"])]
+            used = valid["A"] & (a_block.d[k] >= 0)
+            m.d.comb += [reads_r[k].addr.eq(a_right[k]), reads_r[k].en.eq(used),
+                         reads_l[k].addr.eq(a_left[k]), reads_l[k].en.eq(used)]
         m.d.comb += [read_c.addr.eq(a_centre), read_c.en.eq(valid["A"])]
         # Within a column, disparities from the largest down; column by column; group by group.
         with m.If(go):
@@ -554,29 +562,6 @@ class Matcher(wiring.Component):
             m.d.sync += [reg.eq(value) for reg, value in zip(landed, carried)]
             carried = landed
         m.d.sync += [reg.eq(value) for reg, value in zip([*right, *left, centre], carried)]
-
-    def _next_column_top(self, x):
-        """``n(x + 1) − 1``, the top step of the column after ``x``, with ``x`` compared to
-        constants only (the next column may start in the very next cycle)."""
-        c = self._config
-        width, spp, top_step = c.width, c.steps_per_pixel, c.max_step
-        # n(x + 1) − 1 = min(near, far, max_step) (column_top_step of x + 1), with
-        # near = spp·x + 2·spp − 1 and far = spp·(W − 2 − x): near <= far up to column
-        # `middle`, near <= max_step up to `near_end`, far <= max_step from `far_start`
-        # ((W − 3) // 2, Dmax − 1 and W − 2 − Dmax in the paper's rule).
-        def near_of(col):
-            return spp * col + 2 * spp - 1
-
-        def far_of(col):
-            return spp * (width - 2 - col)
-
-        middle = max((col for col in range(width) if near_of(col) <= far_of(col)), default=-1)
-        near_end = max((col for col in range(width) if near_of(col) <= top_step), default=-1)
-        far_start = min((col for col in range(width) if far_of(col) <= top_step),
-                        default=width)
-        return Mux(x <= middle,
-                   Mux(x <= near_end, spp * x + (2 * spp - 1), top_step),
-                   Mux(x >= far_start, spp * (width - 2) - spp * x, top_step))
 
     def _output(self, m, s):
         """The banks read out in raster order through :data:`OUTPUT_STAGES`, onto ``o``."""

@@ -16,8 +16,8 @@ used shows in the outputs, which are compared with the model's.
 
 Elaborated for a formal check, every such read also states the premise as an assertion
 (:func:`assert_no_collision`) for SymbiYosys (``tests/test_formal.py``): proven for the line
-buffers; the frame stores' is checked for a bound and fails in one case, a frame flagged
-anyway (docs/gateware.md, Formal properties).
+buffers; the frame stores' is checked for a bound from reset (docs/gateware.md, Formal
+properties).
 """
 
 from amaranth.hdl import Assert, Mux, Value

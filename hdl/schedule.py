@@ -5,8 +5,10 @@ The cycle counts of :class:`~trinocular.hdl.matcher.Matcher` and
 stage added to the datapath is one edit of :data:`MATCH_STAGES` (or of the other two).
 """
 
+from amaranth.hdl import Mux
+
 __all__ = ["MATCH_STAGES", "OUTPUT_STAGES", "INPUT_STAGES", "column_top_step",
-           "column_disparities", "matching_cycles_per_group", "group_schedule",
+           "column_disparities", "next_column_top", "matching_cycles_per_group", "group_schedule",
            "cycles_per_frame", "overlapping_period"]
 
 #: The stages of the datapath a block of ``P`` disparities goes through, one a cycle (the
@@ -37,6 +39,29 @@ def column_top_step(config, x):
 def column_disparities(config, x):
     """How many disparity steps column ``x`` is matched at: ``0 … column_top_step(x)``."""
     return column_top_step(config, x) + 1
+
+
+def next_column_top(config, x):
+    """``n(x + 1) − 1``, the top step of the column after ``x`` (:func:`column_top_step` of
+    ``x + 1``), as gateware of the matcher's column ``x`` (a :class:`~amaranth.hdl.Value`),
+    with ``x`` compared to constants only (the next column may start in the very next cycle)."""
+    width, spp, top_step = config.width, config.steps_per_pixel, config.max_step
+    # n(x + 1) − 1 = min(near, far, max_step), with near = spp·x + 2·spp − 1 and
+    # far = spp·(W − 2 − x): near <= far up to column `middle`, near <= max_step up to
+    # `near_end`, far <= max_step from `far_start` ((W − 3) // 2, Dmax − 1 and W − 2 − Dmax
+    # in the paper's rule).
+    def near_of(col):
+        return spp * col + 2 * spp - 1
+
+    def far_of(col):
+        return spp * (width - 2 - col)
+
+    middle = max((col for col in range(width) if near_of(col) <= far_of(col)), default=-1)
+    near_end = max((col for col in range(width) if near_of(col) <= top_step), default=-1)
+    far_start = min((col for col in range(width) if far_of(col) <= top_step), default=width)
+    return Mux(x <= middle,
+               Mux(x <= near_end, spp * x + (2 * spp - 1), top_step),
+               Mux(x >= far_start, spp * (width - 2) - spp * x, top_step))
 
 
 def matching_cycles_per_group(config):

@@ -145,13 +145,22 @@ def test_paper_matcher_frames_in_flight_stay_in_range_for_a_bound(config, tmp_pa
                         name="matcher_counters", work_dir=tmp_path))
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "found by this check: with overlap_frames, a frame cut short at its start is matched from "
-    "stale words while the next frame is written into them; its map is flagged (fault), but "
-    "the reads collide (docs/gateware.md, Formal properties)"))
-def test_keep_up_store_reads_never_collide_with_writes_for_a_bound(tmp_path):
-    assert_proven(check(Matcher(TINY_KEEP_UP), mode="bmc", depth=BOUND,
-                        properties=("collisions",), name="matcher_collisions", work_dir=tmp_path))
+@pytest.mark.parametrize("config", [TINY, TINY_KEEP_UP], ids=["paper", "keep_up"])
+def test_paper_matcher_store_reads_never_collide_with_writes_for_a_bound(config, tmp_path):
+    assert_proven(check(Matcher(config), mode="bmc", depth=BOUND, properties=("collisions",),
+                        name="matcher_collisions", work_dir=tmp_path))
+
+
+def test_a_keep_up_matcher_reading_its_padding_steps_is_caught(tmp_path):
+    # What this check found: a column's last block padded with steps below 0 read words
+    # outside the row, which the next frame may be writing (group 0 after the last group's
+    # last column; the group before from column 0).
+    broken = mutant(matcher, 'used = valid["A"] & (a_block.d[k] >= 0)', 'used = valid["A"]')
+    result = check(broken.Matcher(TINY_KEEP_UP), mode="bmc", depth=BOUND,
+                   properties=("collisions",), name="matcher_collisions_mutant",
+                   work_dir=tmp_path)
+    assert result.status == "fail"
+    assert "memories.py" in result.summary and result.trace.exists()
 
 
 @pytest.mark.parametrize("config", [TINY, TINY_KEEP_UP], ids=["paper", "keep_up"])
