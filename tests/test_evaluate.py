@@ -9,7 +9,7 @@ from trinocular.sim.analysis import cases
 from trinocular.sim.scenes.road import SceneSpec
 
 from conftest import TSUKUBA
-from helpers import assert_one_line_error, trinocular
+from helpers import FLOW_TIMEOUT, assert_one_line_error, trinocular
 
 CONFIG = StereoConfig()
 
@@ -68,7 +68,10 @@ def test_binocular_matching_against_a_brute_force_reference():
 
 @pytest.mark.slow
 def test_quick_run_writes_the_report(tmp_path):
-    proc = trinocular("evaluate", "--quick", "--out", tmp_path, "--data", TSUKUBA)
+    # About three minutes on the shared 2-core machine, over five beside a loaded test run:
+    # the flows' timeout, not the default one.
+    proc = trinocular("evaluate", "--quick", "--out", tmp_path, "--data", TSUKUBA,
+                      timeout=FLOW_TIMEOUT)
     assert proc.returncode == 0, proc.stderr
     text = (tmp_path / "evaluation.md").read_text()
     for heading in ("## Summary", "## Detection at every metre", "## Synthetic road scenes",
