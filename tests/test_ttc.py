@@ -22,6 +22,15 @@ from trinocular.sim.gateware.stimulus import TRACKER_FIELDS, simulate
 # --- the divider ------------------------------------------------------------------------------
 
 
+async def start_division(ctx, dut, a, b):
+    """Offer ``a / b`` with ``start`` for one cycle."""
+    ctx.set(dut.a, a)
+    ctx.set(dut.b, b)
+    ctx.set(dut.start, 1)
+    await ctx.tick()
+    ctx.set(dut.start, 0)
+
+
 def divide(a_width, b_width, pairs, idle=2, seed=0):
     """Divide ``pairs`` one after another (``idle`` cycles between, the operand inputs
     scrambled while busy and idle); per pair: busy cycles, quotient, remainder, and whether
@@ -37,11 +46,7 @@ def divide(a_width, b_width, pairs, idle=2, seed=0):
     async def testbench(ctx):
         assert not ctx.get(dut.busy)
         for a, b in pairs:
-            ctx.set(dut.a, a)
-            ctx.set(dut.b, b)
-            ctx.set(dut.start, 1)
-            await ctx.tick()
-            ctx.set(dut.start, 0)
+            await start_division(ctx, dut, a, b)
             busy = 0
             while ctx.get(dut.busy):
                 busy += 1
@@ -95,11 +100,7 @@ def test_a_start_while_busy_begins_again():
 
     async def testbench(ctx):
         for a, b, cycles in [(255, 3, 3), (200, 7, None)]:
-            ctx.set(dut.a, a)
-            ctx.set(dut.b, b)
-            ctx.set(dut.start, 1)
-            await ctx.tick()
-            ctx.set(dut.start, 0)
+            await start_division(ctx, dut, a, b)
             busy = 0
             while ctx.get(dut.busy) and busy != cycles:
                 busy += 1
