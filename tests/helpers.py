@@ -258,6 +258,16 @@ def frame(d, fault=False, elapsed=1, table=DISTANCE):
             "distance_cm": int(table[d or 0]) if not fault else 0, "elapsed": elapsed}
 
 
+async def start_operation(ctx, dut, a, b):
+    """One cycle of ``start`` with operands ``a``, ``b`` on a serial unit (the tracker's
+    multiplier, the time to collision's divider)."""
+    ctx.set(dut.a, a)
+    ctx.set(dut.b, b)
+    ctx.set(dut.start, 1)
+    await ctx.tick()
+    ctx.set(dut.start, 0)
+
+
 def model_outputs(config, params, inputs):
     tracker = FixedTracker(config, params)
     return [tracker.update(**item)[0] for item in inputs]

@@ -10,6 +10,8 @@ from amaranth.lib import wiring
 from trinocular.hdl.tracker import FPS_BITS, RATE_BITS, SerialMultiplier
 from trinocular.sim.gateware.stimulus import simulate
 
+from helpers import start_operation
+
 
 def extremes(a_width, b_width):
     """Operand pairs at the corners of both ranges, and 0."""
@@ -45,15 +47,6 @@ async def wait_done(ctx, dut, rng):
     return busy
 
 
-async def start(ctx, dut, a, b):
-    """One cycle of ``start`` with operands ``a``, ``b``."""
-    ctx.set(dut.a, a)
-    ctx.set(dut.b, b)
-    ctx.set(dut.start, 1)
-    await ctx.tick()
-    ctx.set(dut.start, 0)
-
-
 def run_products(a_width, b_width, pairs, idle=0, seed=0):
     """Multiply ``pairs`` one after another (``idle`` cycles between); returns, per pair, the
     busy cycles and the product when busy fell, and every product seen while idle after it."""
@@ -64,7 +57,7 @@ def run_products(a_width, b_width, pairs, idle=0, seed=0):
     async def testbench(ctx):
         assert not ctx.get(dut.busy) and ctx.get(dut.product) == 0     # after reset
         for a, b in pairs:
-            await start(ctx, dut, a, b)
+            await start_operation(ctx, dut, a, b)
             busy = await wait_done(ctx, dut, rng)
             product = ctx.get(dut.product)
             held = []
@@ -128,12 +121,12 @@ def restart_run(a_width, b_width, first, second, after):
     out = []
 
     async def testbench(ctx):
-        await start(ctx, dut, *first)
+        await start_operation(ctx, dut, *first)
         for _ in range(after):
             assert ctx.get(dut.busy)
             await ctx.tick()
         assert ctx.get(dut.busy)
-        await start(ctx, dut, *second)
+        await start_operation(ctx, dut, *second)
         busy = await wait_done(ctx, dut, rng)
         out.append((busy, ctx.get(dut.product)))
 

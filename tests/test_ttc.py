@@ -19,16 +19,10 @@ from trinocular.hdl.ttc import (
 from trinocular.sim.analysis.track import time_to_collision_ds, ttc_warning
 from trinocular.sim.gateware.stimulus import TRACKER_FIELDS, simulate
 
+from helpers import start_operation
+
 # --- the divider ------------------------------------------------------------------------------
 
-
-async def start_division(ctx, dut, a, b):
-    """Offer ``a / b`` with ``start`` for one cycle."""
-    ctx.set(dut.a, a)
-    ctx.set(dut.b, b)
-    ctx.set(dut.start, 1)
-    await ctx.tick()
-    ctx.set(dut.start, 0)
 
 
 def divide(a_width, b_width, pairs, idle=2, seed=0):
@@ -46,7 +40,7 @@ def divide(a_width, b_width, pairs, idle=2, seed=0):
     async def testbench(ctx):
         assert not ctx.get(dut.busy)
         for a, b in pairs:
-            await start_division(ctx, dut, a, b)
+            await start_operation(ctx, dut, a, b)
             busy = 0
             while ctx.get(dut.busy):
                 busy += 1
@@ -100,7 +94,7 @@ def test_a_start_while_busy_begins_again():
 
     async def testbench(ctx):
         for a, b, cycles in [(255, 3, 3), (200, 7, None)]:
-            await start_division(ctx, dut, a, b)
+            await start_operation(ctx, dut, a, b)
             busy = 0
             while ctx.get(dut.busy) and busy != cycles:
                 busy += 1
