@@ -514,7 +514,8 @@ class Matcher(wiring.Component):
         # addresses lie outside the row, in a neighbouring group: L(x + b) of column 0 in the
         # group before, R(x − a) of the last group's last column past the store's end, in
         # group 0; with `overlap_frames` the next frame may be writing either (found by the
-        # collisions check, tests/test_formal.py). Its reads are not taken.
+        # collisions check, tests/test_formal.py). Its reads are not taken. (A register of
+        # `top >= k` as the enable, tried, placed lower at four of seeds 1-5 on the 85k.)
         for k in range(p):
             used = valid["A"] & (a_block.d[k] >= 0)
             m.d.comb += [reads_r[k].addr.eq(a_right[k]), reads_r[k].en.eq(used),
