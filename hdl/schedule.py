@@ -2,7 +2,9 @@
 
 The cycle counts of :class:`~trinocular.hdl.matcher.Matcher` and
 :class:`~trinocular.hdl.core.StereoCore` are derived here from the stage names, so that a
-stage added to the datapath is one edit of :data:`MATCH_STAGES` (or of the other two).
+stage added to the datapath is one edit of :data:`MATCH_STAGES` (or of the other two). The
+matcher's column-by-column step count is here too, as a formula (:func:`column_top_step`) and
+as the gateware that steps it (:func:`next_column_top`).
 """
 
 from amaranth.hdl import Mux
