@@ -2,17 +2,22 @@
 the Amaranth simulator too; gaps, back-pressure, lint, the build cache, the commands."""
 
 import json
+import re
 import subprocess
 
 import numpy as np
 import pytest
+from amaranth import Cat, Module
+from amaranth.lib import wiring
+from amaranth.lib.memory import Memory
+from amaranth.lib.wiring import In, Out
 
 from trinocular.hdl.config import StereoConfig
 from trinocular.hdl.core import StereoCore
-from trinocular.hdl.tables import distance_table
+from trinocular.hdl.tables import distance_table, gradient_table
 from trinocular.hdl.tracker import GapTracker, TrackerParams
 from trinocular.sim import api
-from trinocular.sim.flows.export import make_unit, to_verilog
+from trinocular.sim.flows.export import make_unit, to_verilog, with_memory_files
 from trinocular.sim.gateware import verilated
 from trinocular.sim.gateware.core_runner import run_core
 from trinocular.sim.gateware.units import run_tracker
@@ -59,6 +64,7 @@ def test_full_frame_equals_the_model(full_build, case):
         "gradient", "thinning", "segment_filter", "matcher", "post_filter"]
 
 
+@pytest.mark.slow                                   # the paper preset's own full build
 @pytest.mark.parametrize("distance", [55.0, 20.0])
 def test_full_frame_of_either_rule_equals_the_model(full_build, distance):
     # Both rules at 256 x 256, every map bit-exact, with camera gaps and back-pressure: the
@@ -146,6 +152,78 @@ def test_lint(tmp_path, unit):
                           capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert "%Warning" not in proc.stderr and "%Error" not in proc.stderr
+
+
+class _Memories(wiring.Component):
+    """Three memories, 4-bit and 1-bit words, one left at its initial zeros, each read."""
+    address: In(5)
+    data: Out(6)
+
+    INIT = {"wide": (4, [(7 * k + 3) % 16 for k in range(32)]),
+            "narrow": (1, [int(k % 3 == 0) for k in range(20)]),
+            "blank": (1, [0] * 32)}
+
+    def elaborate(self, platform):
+        m = Module()
+        ports = []
+        for name, (shape, init) in self.INIT.items():
+            m.submodules[name] = memory = Memory(shape=shape, depth=len(init),
+                                                 init=init if any(init) else [])
+            port = memory.read_port(domain="comb")
+            m.d.comb += port.addr.eq(self.address)
+            ports.append(port.data)
+        m.d.comb += self.data.eq(Cat(*ports))
+        return m
+
+
+def _with_words(text, files):
+    """``text`` with each ``$readmemh`` of :func:`with_memory_files` written back out word by
+    word, as Yosys writes it."""
+    def words(match):
+        indent, file, name = match.groups()
+        lines = files[file].split()
+        width = re.search(rf"reg (\[(\d+):0\] )?{re.escape(name)} \[", text)
+        bits = int(width[2]) + 1 if width[1] else 1
+        return (f"{indent}initial begin\n" + "".join(
+            f"{indent}  {name}[{k}] = {bits}'h{word};\n" for k, word in enumerate(lines))
+            + f"{indent}end\n")
+
+    return re.sub(r'^([ \t]*)initial \$readmemh\("([^"]+)", (\\\S+ |\S+)\);\n', words,
+                  text, flags=re.M)
+
+
+def test_memory_files_hold_every_word_and_nothing_else_changes():
+    text = to_verilog(_Memories(), "memories")
+    converted, files = with_memory_files(text)
+    read = dict((name, file) for file, name in
+                re.findall(r'\$readmemh\("([^"]+)", (\S+)\);', converted))
+    assert sorted(read) == sorted(_Memories.INIT) and sorted(read.values()) == sorted(files)
+    for name, (_, init) in _Memories.INIT.items():
+        assert [int(word, 16) for word in files[read[name]].split()] == init, name
+    assert "initial begin" not in converted
+    assert _with_words(converted, files) == text                   # lossless: only the form
+
+
+def test_memory_files_leave_a_memory_with_missing_words_as_it_is():
+    text = to_verilog(_Memories(), "memories")
+    gap = re.sub(r"^(\s*\S+)\[5\] = 4'h[0-9a-f]+;\n", "", text, count=1, flags=re.M)
+    assert gap != text
+    converted, files = with_memory_files(gap)
+    assert len(files) == 2 and converted.count("$readmemh") == 2
+    assert _with_words(converted, files) == gap
+
+
+def test_small_build_reads_its_memories_from_files(small_images):
+    # The small frames' build (shared with the tests that compare it with the model) has its
+    # PROMs as files beside the binary and no word-by-word initial block left in its Verilog.
+    binary, _ = verilated.build(SMALL, quiet=True)
+    text = (binary.parent / f"{verilated.TOP}.v").read_text()
+    hexes = sorted(binary.parent.glob("memory_*.hex"))
+    assert hexes and text.count("$readmemh") == len(hexes)
+    assert not re.search(r"^\s*initial begin\n\s*\S+\[0\] = ", text, flags=re.M)
+    table = gradient_table(SMALL)
+    assert any([int(w, 16) for w in h.read_text().split()] == [int(w) & 0x7f for w in table]
+               for h in hexes)
 
 
 def test_verilog_command_writes_the_documented_ports(tmp_path):
@@ -237,6 +315,7 @@ def track_both_ways(capsys, tmp_path, frames, *flags):
     return tables, json.loads((tmp_path / "verilator" / "track.json").read_text())
 
 
+@pytest.mark.slow                                   # four full frames, a build of its own
 def test_track_through_the_verilog_equals_the_model(tmp_path, capsys):
     # A rendered approach, 256 x 256, tracked through the exported Verilog in one simulation
     # (cameras free-running at the core's frame period): every cell of track.csv as the numpy
@@ -271,8 +350,10 @@ def test_track_of_the_keep_up_configuration_keeps_up_with_the_cameras(tmp_path, 
 
 
 @pytest.mark.parametrize("params, config", [
-    (TrackerParams(), FULL), (TrackerParams(max_age=14, fps=25.0), FULL),
-    (TrackerParams(), PAPER),
+    (TrackerParams(), FULL),
+    # Each a build of its own.
+    pytest.param(TrackerParams(max_age=14, fps=25.0), FULL, marks=pytest.mark.slow),
+    pytest.param(TrackerParams(), PAPER, marks=pytest.mark.slow),
 ], ids=["defaults", "max-age-14-25fps", "paper"])
 def test_the_tracker_verilog_equals_the_model(params, config):
     # Thousands of frames of a wandering lead vehicle with stray peaks, faults, losses and
@@ -314,6 +395,7 @@ def test_verilated_tracker_takes_long_gaps_as_the_amaranth_driver_does():
     assert [o for o, _ in got] == want
 
 
+@pytest.mark.slow                                   # full frames of their own build
 @pytest.mark.parametrize("case", ["tsukuba", "clutter-15m"])
 def test_full_frame_of_the_support_rule_equals_the_model(case):
     # The robust preset: the support pixel rule (docs/model.md §2.2) in the streaming matcher,
@@ -333,6 +415,7 @@ def test_full_frame_of_the_support_rule_equals_the_model(case):
     assert result.matched_pixels > 1000
 
 
+@pytest.mark.slow                                   # a full frame of its own build
 def test_full_frame_of_the_streaming_matcher_equals_the_model():
     # The streaming matcher in the core at 256 x 256 under Verilator: every map (D, M, the
     # histogram, the feet and heads of the geometry check) equal to the model's and to what

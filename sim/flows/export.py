@@ -1,5 +1,7 @@
 """Verilog export of the stereo core or of one unit, through ``amaranth.back.verilog.convert``."""
 
+import re
+
 from amaranth.back import verilog
 from amaranth.hdl import Const
 
@@ -16,7 +18,7 @@ from ...hdl.tables import gradient_table
 from ...hdl.thinning import Thinning
 from ...hdl.tracker import GapTracker
 
-__all__ = ["UNITS", "make_unit", "ports_of", "to_verilog"]
+__all__ = ["UNITS", "make_unit", "ports_of", "to_verilog", "with_memory_files"]
 
 #: ``--unit`` name → how to make that unit from a configuration.
 UNITS = {
@@ -61,3 +63,39 @@ def to_verilog(component, name, ports=None, platform=None):
     ``name``, plus ``clk`` and ``rst``."""
     return verilog.convert(component, name=name, platform=platform,
                            ports=ports_of(component) if ports is None else ports)
+
+
+#: A memory as Yosys's Verilog writer gives one with initial contents: its declaration, then an
+#: ``initial`` block that assigns every word, in address order, one statement a word.
+_MEMORY = re.compile(
+    r"^(?P<indent>[ \t]*)reg (?P<width>\[\d+:0\] )?(?P<name>\\\S+ |[A-Za-z_][\w$]*) "
+    r"\[(?P<last>\d+):0\];\n"
+    r"(?P=indent)initial begin\n"
+    r"(?P<words>(?:(?P=indent)  (?P=name)\[\d+\] = \d+'h[0-9a-f]+;\n)+)"
+    r"(?P=indent)end\n", re.M)
+_WORD = re.compile(r"\[(\d+)\] = \d+'h([0-9a-f]+);")
+
+
+def with_memory_files(text, prefix="memory"):
+    """``text`` with each memory's initial contents read from a file (``$readmemh``) instead
+    of written out word by word, and the files: ``(text, {file name: contents})``.
+
+    The same memories with the same words: only the form changes. A simulator compiles the
+    words of a file much faster than statements (Verilator: the three 16K-word gradient PROMs
+    of a 256 × 256 core are 49 152 statements of C++ otherwise); the files are named
+    ``{prefix}_{k}.hex`` in the order the memories appear and are read from the simulator's
+    working folder. A memory whose words are not all there in address order is left as it is.
+    """
+    files = {}
+
+    def to_file(match):
+        words = _WORD.findall(match["words"])
+        if [int(address) for address, _ in words] != list(range(int(match["last"]) + 1)):
+            return match[0]
+        name = f"{prefix}_{len(files)}.hex"
+        files[name] = "".join(f"{digits}\n" for _, digits in words)
+        indent = match["indent"]
+        return (f"{indent}reg {match['width'] or ''}{match['name']} [{match['last']}:0];\n"
+                f'{indent}initial $readmemh("{name}", {match["name"]});\n')
+
+    return _MEMORY.sub(to_file, text), files
