@@ -81,3 +81,11 @@ def small_triplets():
 def small_images():
     """``{"random" | "road" | "tsukuba": (left, center, right)}``, 32 × 24 each."""
     return small_triplets()
+
+
+def pytest_report_header(config):
+    """Which tier this run is, and how to run the other (README, "Tests")."""
+    if config.option.markexpr == "not slow and not formal":
+        return ('the quick tier (plain pytest); the long tier, bitstreams, syntheses, proofs, '
+                'full frames and sweeps: pytest -m "slow or formal"')
+    return None

@@ -67,6 +67,7 @@ def test_uart_lines_are_the_models_result(board_run):
     assert second.endswith(", +00000 cm/s, ttc --.- s\r\n")
 
 
+@pytest.mark.slow                       # a second board run, the half preset
 def test_uart_line_with_half_disparities():
     # The line gives the peak in pixels, d.0 or d.5 (here 3.0: the vehicle is at d = 3.33).
     config = BOARD.replace(half_disparities=True)
@@ -93,6 +94,7 @@ APPROACH_M = (15.0, 14.0, 13.0, 12.0, 11.0)
 APPROACH_FPS = 5.0
 
 
+@pytest.mark.slow                       # the board through a sequence of frames
 def test_approach_gives_the_models_speed_time_to_collision_and_warning():
     # The core takes every other frame of the source (each frame ends after the next has
     # begun): the tracker sees frames 1, 3, 5 with the frames between as misses.

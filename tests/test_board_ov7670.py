@@ -69,6 +69,7 @@ def two_frames():
     return run_board(lines=2)
 
 
+@pytest.mark.slow                       # the board and its sensors for two frames
 def test_ov7670_board_frames_to_uart_lines(two_frames):
     text, images, buses = two_frames
     # The sensors' frames come one after another and the core takes both; at the board's
@@ -83,12 +84,14 @@ def test_ov7670_board_frames_to_uart_lines(two_frames):
         assert bus.writes == [(register, value) for register, value, *_ in table]
 
 
+@pytest.mark.slow                       # the board and its sensors through a time-out
 def test_ov7670_board_sensor_not_answering_gets_a_line():
     text, images, buses = run_board(frames=1, absent=("center",), lines=2)
     assert text == "camera 1: set-up failed\r\n" + expected_lines(BOARD, [1], [images])[0][0]
     assert buses[1].writes == [] and buses[0].writes and buses[2].writes
 
 
+@pytest.mark.slow                       # the board and its sensors for several frames
 def test_ov7670_board_wrong_geometry_is_a_camera_fault():
     # The right sensor's first frame has a line two pixels short: its port sends no more of
     # that frame, the core reports it spoilt. (Its store counts the rest as delivered when the

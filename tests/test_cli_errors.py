@@ -349,6 +349,9 @@ def test_build_failure_midway_is_not_complete(capsys, monkeypatch, tmp_path):
                          f"{work / 'yosys.log'}")
 
     monkeypatch.setattr("trinocular.sim.flows.build.synth_ecp5", synth_ecp5)
+    # The tools are not run (the first step fails first): no first-run compile of them here.
+    monkeypatch.setattr("trinocular.sim.flows.build.fpga_tools",
+                        lambda say, *names: {name: f"yowasp-{name}" for name in names})
     assert_fails(capsys, ["build", "--width", "32", "--height", "24", "--max-disparity", "8",
                           "--source", "cameras", "--out", out], "yosys synth_ecp5 failed",
                  progress=True)

@@ -95,8 +95,12 @@ def test_frames_with_gaps_and_back_pressure(poisoned, small_images):
 
 
 @pytest.mark.parametrize("config", [SMALL.replace(overlap_frames=True),
-                                    SMALL.replace(parallel_disparities=2, overlap_frames=True),
-                                    WIDE.replace(parallel_disparities=4, overlap_frames=True)],
+                                    pytest.param(SMALL.replace(parallel_disparities=2,
+                                                               overlap_frames=True),
+                                                 marks=pytest.mark.slow),
+                                    pytest.param(WIDE.replace(parallel_disparities=4,
+                                                              overlap_frames=True),
+                                                 marks=pytest.mark.slow)],   # a 64 x 32 sequence
                          ids=["32x24-overlap", "32x24-P2-overlap", "64x32-P4-overlap"])
 def test_overlapping_frames_at_the_cameras_pace(poisoned, config):
     # Cameras a frame period apart (no slack): a new frame's groups are written while the

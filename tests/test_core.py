@@ -99,6 +99,7 @@ def test_free_running_cameras_drop_frames_but_never_mix_them(small_images):
         assert_frame_equals_model(SMALL, frame, triplets[frame["frame"] - 1])
 
 
+@pytest.mark.slow                       # a sequence of overlapping frames
 def test_overlapping_frames_take_every_frame_of_free_running_cameras():
     # 32x24, the paper's rule: a row group is matched in S = 216 cycles, faster than its 256
     # pixels arrive (the half-pixel defaults take 408: P = 2 would keep pace). With
@@ -123,7 +124,7 @@ def test_overlapping_frames_take_every_frame_of_free_running_cameras():
 @pytest.mark.parametrize("config", [
     # H / lanes = 3: a frame's first row group waits for the result bank of the last one's
     # last group (bank g mod 2 in every frame).
-    SMALL_PAPER.replace(overlap_frames=True),
+    pytest.param(SMALL_PAPER.replace(overlap_frames=True), marks=pytest.mark.slow),
     # H / lanes = 8 and S = 72 just above R = 64: the post filter's busy time after each map
     # holds the next one's first group, and the later groups' matching behind it.
     StereoConfig.preset("paper", width=32, height=16, max_disparity=8, lanes=2,
@@ -151,8 +152,10 @@ def test_overlapping_frames_follow_at_the_schedules_period(config):
 @pytest.mark.parametrize("config, gaps", [
     # The paper's rule, whose matching pace these cases are chosen by.
     (SMALL_PAPER.replace(overlap_frames=True), 0.0),    # output + post filter > the frame time
-    (WIDE_PAPER.replace(overlap_frames=True), 0.0),     # S = 676 > R = 512: matching is slower
-    (WIDE_PAPER.replace(overlap_frames=True, parallel_disparities=3), 0.3),
+    # S = 676 > R = 512: matching is slower (the wide frames in the long tier)
+    pytest.param(WIDE_PAPER.replace(overlap_frames=True), 0.0, marks=pytest.mark.slow),
+    pytest.param(WIDE_PAPER.replace(overlap_frames=True, parallel_disparities=3), 0.3,
+                 marks=pytest.mark.slow),
 ], ids=["32x24-back-to-back", "64x32-slow-matcher", "64x32-p3-gaps"])
 def test_overlapping_frames_that_cannot_keep_up_are_dropped_whole(config, gaps):
     # When a newer frame's writes would reach row groups of the older one not yet matched,

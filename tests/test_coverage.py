@@ -84,6 +84,7 @@ def assert_unflagged_frames_are_the_model(run, config, pool, frames):
     return len(reported)
 
 
+@pytest.mark.slow                                   # a coverage build each
 @pytest.mark.parametrize("name", CONFIGS)
 def test_the_fault_schedules_take_every_cover_point(name, pool, tmp_path):
     config = CONFIGS[name]
@@ -110,6 +111,7 @@ def test_the_fault_schedules_take_every_cover_point(name, pool, tmp_path):
     assert not never, table
 
 
+@pytest.mark.slow                                   # a coverage build each
 @pytest.mark.parametrize("name", CONFIGS)
 def test_a_clean_sequence_takes_no_fault_path(name, pool, tmp_path, monkeypatch):
     # Through the environment, as a test run or `trinocular track` would write it.

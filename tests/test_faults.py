@@ -27,9 +27,11 @@ STREAMING = SMALL.replace(matcher="streaming")
 PIXELS = SMALL.width * SMALL.height
 
 
-@pytest.fixture(params=[SMALL, STREAMING], ids=["paper-matcher", "streaming-matcher"])
+@pytest.fixture(params=[SMALL, pytest.param(STREAMING, marks=pytest.mark.slow)],
+                ids=["paper-matcher", "streaming-matcher"])
 def config(request):
-    """Each case with either matcher: the faults are the same."""
+    """Each case with either matcher: the faults are the same (the streaming matcher's in the
+    long tier; the quick one has its own cases in test_streaming_matcher.py and below)."""
     return request.param
 
 
@@ -98,7 +100,8 @@ def test_stray_pixels_long_after_a_frame_are_flagged_but_spoil_no_frame(config, 
     assert events == ["stray.right"]
 
 
-@pytest.mark.parametrize("pixels", [10, 60, 90, 3 * SMALL.width + 6])
+@pytest.mark.parametrize("pixels", [10, pytest.param(60, marks=pytest.mark.slow),
+                                    pytest.param(90, marks=pytest.mark.slow), 3 * SMALL.width + 6])
 def test_a_frame_cut_before_it_leaves_the_extractor_is_a_missing_frame(config, triplets, pixels):
     # The centre camera sends a few pixels of its second frame (it is reset), then goes on.
     # Up to the extractor's latency (3W + 6) nothing of the frame reaches the matcher: frame 2
@@ -127,8 +130,8 @@ def test_a_camera_that_stops_mid_frame_does_not_stop_the_core(config, triplets):
     assert 3 not in [f["frame"] for f in frames] and events.count("skew") >= 1
 
 
-@pytest.mark.parametrize("config", [SMALL, OVERLAP, STREAMING],
-                         ids=["32x24", "32x24-overlap", "32x24-streaming"])
+@pytest.mark.parametrize("config", [SMALL, pytest.param(OVERLAP, marks=pytest.mark.slow),
+                                    STREAMING], ids=["32x24", "32x24-overlap", "32x24-streaming"])
 def test_a_missing_frame_is_flagged_and_the_numbering_holds(config, triplets):
     # The right camera loses its second frame: frame 2 is never matched, and the frames after
     # it keep their numbers (1, 3, 4: each is matched with its own images).

@@ -17,6 +17,7 @@ pixel. Frame faults (short frames, cameras out of step) are tested where they ar
 import os
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, Phase, example, given, settings
 from hypothesis import strategies as st
 
@@ -170,6 +171,7 @@ def edge_pair(draw, height, width):
 
 # --- properties ----------------------------------------------------------------------------------
 
+@pytest.mark.slow           # minutes of simulated examples: the long tier
 @fuzz(10)
 @given(config=core_configs(), data=st.data(), gaps=gap_probabilities, stalls=stall_fractions,
        seed=seeds)
@@ -193,6 +195,7 @@ def test_core_equals_the_model(config, data, gaps, stalls, seed):
 S_EQUALS_R = StereoConfig(width=16, height=5, max_disparity=0, lanes=1, min_disparity=0)
 
 
+@pytest.mark.slow           # minutes of simulated examples: the long tier
 @fuzz(8)
 @example(config=S_EQUALS_R, seed=0)
 @given(config=core_configs(), seed=seeds)
@@ -258,6 +261,7 @@ OVERLAP_MIX = StereoConfig(width=8, height=6, lanes=2, max_disparity=0, min_disp
                            overlap_frames=True)
 
 
+@pytest.mark.slow           # minutes of simulated examples: the long tier
 @fuzz(25)
 @example(run=(OVERLAP_MIX, _one_edge_frame(OVERLAP_MIX, 1, 0)), gaps=0.0, stalls=0.0, seed=0)
 @given(run=matcher_runs(), gaps=gap_probabilities, stalls=stall_fractions, seed=seeds)

@@ -22,7 +22,9 @@ CORES = {
 }
 
 
-@pytest.mark.parametrize("config", CORES.values(), ids=CORES.keys())
+@pytest.mark.parametrize("config", [
+    config if name in ("half", "paper") else pytest.param(config, marks=pytest.mark.slow)
+    for name, config in CORES.items()], ids=CORES.keys())
 def test_no_input_reaches_an_output_of_the_core_without_a_flip_flop(config):
     assert combinational_outputs(StereoCore(config)) == []
 

@@ -395,6 +395,7 @@ def test_ov7670_bad_parameters(kwargs, error, message):
     assert str(info.value) == message
 
 
+@pytest.mark.slow                       # three sensor models and the core for a frame
 def test_ov7670_three_sensors_into_the_stereo_core(small_images):
     # Three sensors, each 2 x 1 pixels larger than SMALL, with a short horizontal blank (for the
     # simulator's sake), through their ports into a StereoCore: every map and result equal the

@@ -4,7 +4,7 @@ half-pixel disparities; the paper's rule where named)."""
 import numpy as np
 import pytest
 
-from trinocular.hdl.config import StereoConfig
+from trinocular.hdl.config import PRESETS, StereoConfig
 from trinocular.sim import api
 from trinocular.sim.scenes.road import SceneSpec, render_scene
 
@@ -15,6 +15,17 @@ PAPER = StereoConfig.preset("paper")
 def measure(spec, config=CONFIG):
     scene = render_scene(config, spec)
     return scene, api.run(config, scene.left, scene.center, scene.right)
+
+
+@pytest.mark.parametrize("preset", PRESETS)
+def test_every_preset_measures_the_lead_vehicle_end_to_end(preset):
+    # Each preset's rules through the whole model on a road at 256 x 256: the lead vehicle
+    # found within one disparity of the truth, and an empty road found empty. (On cluttered
+    # roads the paper's and the half preset's rules find phantoms: tests/test_evaluate.py.)
+    config = StereoConfig.preset(preset)
+    scene, result = measure(SceneSpec(lead_distance_m=25.0, seed=5), config)
+    assert result.found and abs(result.nearest_disparity - scene.truth["lead_disparity"]) <= 1
+    assert not measure(SceneSpec(lead_distance_m=None, seed=5), config)[1].found
 
 
 @pytest.mark.parametrize("config", [CONFIG, PAPER], ids=["half", "paper"])

@@ -61,7 +61,8 @@ def assert_frame_is_the_model(frame, reference):
                                                 reference.distance_cm)
 
 
-@pytest.mark.parametrize("name", CONFIGS)
+@pytest.mark.parametrize("name", [pytest.param("keep_up", marks=pytest.mark.slow),  # own build
+                                  "streaming"])
 def test_free_running_cameras_every_frame_equals_the_model(name, pool, models):
     config = CONFIGS[name]
     count = 12

@@ -144,6 +144,7 @@ def test_skew_within_max_camera_skew_is_absorbed_and_beyond_it_flagged(late, tak
         assert events["new_frame"] == [1, 2]
 
 
+@pytest.mark.slow                                   # 300 disparity steps a frame
 @pytest.mark.parametrize("matcher", ["paper", "streaming"])
 def test_max_disparity_beyond_255(matcher):
     # Dmax 256 on a frame wide enough (520 > 2 · 256): 257 steps, both matchers, the model's
@@ -204,9 +205,10 @@ def test_the_core_with_it_equals_the_model(small_images):
     assert frames[0]["map_cycles"] == core.map_cycles_per_frame
 
 
-@pytest.mark.parametrize("config", [STREAMING, STREAMING.replace(
+@pytest.mark.parametrize("config", [STREAMING, pytest.param(STREAMING.replace(
     width=64, height=32, max_disparity=12, half_disparities=False, histogram_threshold=8,
-    min_object_height_m=0.3, camera_height_m=0.4)], ids=["32x24-geometry", "64x32-geometry"])
+    min_object_height_m=0.3, camera_height_m=0.4), marks=pytest.mark.slow)],
+    ids=["32x24-geometry", "64x32-geometry"])
 def test_every_frame_of_free_running_cameras_is_reported(config):
     # The cameras send frames back to back, one pixel a clock, without waiting for `ready`:
     # the paper's matcher drops most of them; this one reports every frame, each exact, while
@@ -291,8 +293,9 @@ SUPPORT_CONFIGS = [c.replace(matcher="streaming", pixel_rule="support") for c in
     SMALL_PAPER.replace(max_disparity=1, min_disparity=0))]
 
 
-@pytest.mark.parametrize("config", SUPPORT_CONFIGS,
-                         ids=["32x24-half", "32x24-paper", "64x32-half", "dmax0", "dmax1"])
+@pytest.mark.parametrize("config", [
+    pytest.param(c, marks=pytest.mark.slow) if c.width > SMALL.width else c
+    for c in SUPPORT_CONFIGS], ids=["32x24-half", "32x24-paper", "64x32-half", "dmax0", "dmax1"])
 def test_the_support_rule_equals_the_model(config):
     # Every D and M map: magnitudes from the whole range, and from three close levels, whose
     # ties (no match) and one-step leads the margin decides.
