@@ -24,7 +24,7 @@ import sys
 import tempfile
 import time
 
-import numpy as np
+from bench_matchers import same_as_the_model  # (this folder: every map and the result)
 
 from trinocular.hdl.config import StereoConfig
 from trinocular.sim import api
@@ -55,16 +55,6 @@ def build_and_run(config, images, memory_files, runtime_cached):
             verilated.MEMORY_FILES = True
             del os.environ["TRINOCULAR_CACHE"]
     return seconds, result
-
-
-def same_as_the_model(result, reference):
-    """Every map and the post filter's output of a Verilator run equal the numpy model's."""
-    def output(r):
-        return r.found, r.nearest_step, r.peak_count, r.distance_cm, r.fault
-
-    return (result.maps.keys() == reference.maps.keys() and
-            all(np.array_equal(result.maps[k], reference.maps[k]) for k in reference.maps) and
-            output(result) == output(reference))
 
 
 def main(argv=None):

@@ -181,7 +181,8 @@ def test_cycles_per_frame(three_frames):
         assert 0 < frame["cycles"] - frame["map_cycles"] <= core.post_filter.max_cycles_to_done
 
 
-@pytest.mark.parametrize("config", [WIDE, SMALL.replace(lanes=4, parallel_disparities=2)],
+@pytest.mark.parametrize("config", [pytest.param(WIDE, marks=pytest.mark.slow),
+                                    SMALL.replace(lanes=4, parallel_disparities=2)],
                          ids=["64x32", "32x24-l4-p2"])
 def test_cycles_per_frame_other_configurations(config):
     rng = np.random.default_rng(0)

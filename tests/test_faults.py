@@ -52,7 +52,8 @@ def triplets(small_images):
     return [small_images[k] for k in ("road", "tsukuba", "random")] + noise
 
 
-@pytest.mark.parametrize("config, stalls", [(SMALL, 0.0), (OVERLAP, 0.5), (STREAMING, 0.2)],
+@pytest.mark.parametrize("config, stalls", [
+    (SMALL, 0.0), pytest.param(OVERLAP, 0.5, marks=pytest.mark.slow), (STREAMING, 0.2)],
                          ids=["32x24", "32x24-overlap-back-pressure",
                               "32x24-streaming-back-pressure"])
 def test_a_frame_cut_short_is_flagged_and_the_next_one_is_correct(config, triplets, stalls):
@@ -160,7 +161,8 @@ def test_overlapping_frames_at_the_cameras_pace_with_gaps_and_back_pressure(trip
     assert_good_or_flagged(config, frames, triplets, bad=set())
 
 
-@pytest.mark.parametrize("late, taken", [(200, True), (SMALL.max_camera_skew + 1, False)],
+@pytest.mark.parametrize("late, taken", [pytest.param(200, True, marks=pytest.mark.slow),
+                                         (SMALL.max_camera_skew + 1, False)],
                          ids=["within-the-skew", "beyond-the-skew"])
 def test_cameras_out_of_step(config, triplets, late, taken):
     frames, events = run(config, triplets, offsets={"left": 0, "center": late, "right": 30})
@@ -172,7 +174,8 @@ def test_cameras_out_of_step(config, triplets, late, taken):
     assert_good_or_flagged(config, frames, triplets, bad=set())
 
 
-@pytest.mark.parametrize("when", ["mid-frame", "mid-matching"])
+@pytest.mark.parametrize("when", [pytest.param("mid-frame", marks=pytest.mark.slow),
+                                  "mid-matching"])
 def test_after_a_reset_the_next_frame_is_correct(config, triplets, when):
     # A reset during the second frame (while its pixels arrive, or after, while it is matched:
     # the streaming matcher matches as they arrive, its last rows are still in the extractors

@@ -22,8 +22,9 @@ CORES = {
 }
 
 
+# The half core in the quick tier; each other kind (ten seconds of Yosys each) in the long one.
 @pytest.mark.parametrize("config", [
-    config if name in ("half", "paper") else pytest.param(config, marks=pytest.mark.slow)
+    config if name == "half" else pytest.param(config, marks=pytest.mark.slow)
     for name, config in CORES.items()], ids=CORES.keys())
 def test_no_input_reaches_an_output_of_the_core_without_a_flip_flop(config):
     assert combinational_outputs(StereoCore(config)) == []

@@ -32,10 +32,13 @@ def anchors(markdown):
 def test_readme_is_a_landing_page():
     text = (ROOT / "README.md").read_text()
     assert len(text) <= 12_000, len(text)
-    # .ci/run reads the test command from the line after the marker and the fence.
+    # .ci/run reads the tiers' commands from the line after each marker and its fence.
     lines = text.splitlines()
-    at = lines.index("<!-- test-command -->")
-    assert lines[at + 1] == "```sh" and "pytest" in lines[at + 2]
+    for marker in ("<!-- test-command -->", "<!-- long-command -->"):
+        at = lines.index(marker)
+        assert lines[at + 1] == "```sh" and "pytest" in lines[at + 2], marker
+    quick = lines[lines.index("<!-- test-command -->") + 2]
+    assert " -m " not in quick.split("pytest", 1)[1]                        # the quick tier
 
 
 @pytest.mark.parametrize("page", [p.relative_to(ROOT) for p in project_files((".md",))],
@@ -88,3 +91,57 @@ def test_modules_and_functions_stay_readable():
                         too_long.append(f"{name}: {node.name} is {lines} lines")
     assert too_long == []
     assert len(list((ROOT / "sim").glob("*.py"))) <= SIM_TOP_MODULES
+
+
+def _quick_tier():
+    """``{test file: names of its test functions in the quick tier}``, as plain ``pytest``
+    selects them (its own collection, in a process of its own)."""
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "-m", "pytest", "--collect-only", "-q", "-p",
+                           "no:cacheprovider", str(ROOT / "tests")], cwd=ROOT,
+                          capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    tier = {}
+    for line in proc.stdout.splitlines():
+        if "::" in line:
+            path, name = line.split("::", 1)
+            tier.setdefault(Path(path).name, set()).add(name.split("[")[0])
+    return tier
+
+
+def test_the_quick_tier_checks_every_unit_and_command():
+    # Plain pytest (the quick tier) runs at least one test of each module of hdl/ (a test file
+    # that imports it) and of each command of the CLI (a test that passes its name as the
+    # first word of a command line); a unit or command tested only in the long tier is a gap.
+    import ast
+
+    from trinocular.sim.cli import build_parser
+
+    tier = _quick_tier()
+    units = {path.stem for path in (ROOT / "hdl").glob("*.py") if path.stem != "__init__"}
+    commands = set(next(a for a in build_parser()._actions if a.dest == "command").choices)
+    units_met, commands_met = set(), set()
+    for path in (ROOT / "tests").glob("test_*.py"):
+        quick = tier.get(path.name, set())
+        tree = ast.parse(path.read_text())
+        if quick:
+            for node in ast.walk(tree):
+                if isinstance(node, ast.ImportFrom) and node.module == "trinocular.hdl":
+                    units_met |= {alias.name for alias in node.names}
+                elif isinstance(node, ast.ImportFrom) and (node.module or "").startswith(
+                        "trinocular.hdl."):
+                    units_met.add(node.module.split(".")[2])
+        for node in tree.body:
+            if isinstance(node, ast.FunctionDef) and node.name in quick:
+                for call in (n for n in ast.walk(node) if isinstance(n, ast.Call)):
+                    for arg in call.args[:2]:
+                        first = arg.elts[0] if isinstance(arg, ast.List) and arg.elts else arg
+                        if isinstance(first, ast.Constant) and first.value in commands:
+                            commands_met.add(first.value)
+    # ulx3s.py is the board's platform: the board's quick tests elaborate it through
+    # trinocular.sim.flows.build, which they import.
+    assert units - units_met <= {"ulx3s"}, sorted(units - units_met)
+    assert "test_board.py" in tier and "board_design" in (ROOT / "tests/test_board.py").read_text()
+    assert commands_met == commands, sorted(commands - commands_met)

@@ -91,7 +91,7 @@ def test_params_are_checked(bad):
         TrackerParams(**bad)
 
 
-@pytest.mark.parametrize("preset", ["paper", "half"])
+@pytest.mark.parametrize("preset", [pytest.param("paper", marks=pytest.mark.slow), "half"])
 def test_approach_speed_and_ttc_converge(preset):
     # With the half preset the results come in pixels, x.5 among them, tracked by the same
     # filter: the same tolerances hold.
