@@ -105,7 +105,7 @@ def run_verilator(config, left, center, right, *, gaps=0.0, stalls=0.0, seed=0, 
                   progress=False):
     """The exported Verilog of the core under Verilator (:mod:`trinocular.sim.gateware.verilated`).
 
-    The first run of a configuration builds the model (15 s to two minutes, reported on
+    The first run of a configuration builds the model (15 s to a minute, reported on
     stderr) into the cache; later runs reuse it. Every map comes out of the Verilog, as for
     ``amaranth``. ``trace`` (a :class:`~trinocular.sim.gateware.verilated.TraceWindow`)
     writes a waveform from a traced build of its own.

@@ -33,8 +33,8 @@ def image_frame(triplet, config=SMALL):
     SMALL,
     SMALL.replace(lanes=4, parallel_disparities=2),
     SMALL.replace(lanes=3, parallel_disparities=3),
-    WIDE,
-    WIDE.replace(parallel_disparities=2),
+    pytest.param(WIDE, marks=pytest.mark.slow),          # (the 64 x 32 P = 5 case stays quick)
+    pytest.param(WIDE.replace(parallel_disparities=2), marks=pytest.mark.slow),
     WIDE.replace(lanes=16, parallel_disparities=5),
     SMALL.replace(half_disparities=True),
     SMALL.replace(half_disparities=True, lanes=4, parallel_disparities=3),

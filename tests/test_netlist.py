@@ -21,11 +21,13 @@ CORES = {
     "support": StereoConfig.preset("robust", width=32, height=24, max_disparity=8),
 }
 
+# The long tier: a Yosys run of each design (ten seconds each), and the first run compiles
+# YoWASP's Yosys (a minute of a fresh machine's quick tier otherwise; nothing else in it needs
+# that Yosys).
+pytestmark = pytest.mark.slow
 
-# The half core in the quick tier; each other kind (ten seconds of Yosys each) in the long one.
-@pytest.mark.parametrize("config", [
-    config if name == "half" else pytest.param(config, marks=pytest.mark.slow)
-    for name, config in CORES.items()], ids=CORES.keys())
+
+@pytest.mark.parametrize("config", CORES.values(), ids=CORES.keys())
 def test_no_input_reaches_an_output_of_the_core_without_a_flip_flop(config):
     assert combinational_outputs(StereoCore(config)) == []
 

@@ -226,6 +226,38 @@ def test_small_build_reads_its_memories_from_files(small_images):
                for h in hexes)
 
 
+def test_verilators_runtime_is_compiled_once_per_cache_and_commands(tmp_path):
+    # A stand-in for make that prints the runtime's compile commands (make -B -n); the cache
+    # keeps the objects of a first build and hands them to the next with the same commands.
+    import sys
+
+    from trinocular.sim.gateware.verilator_build import _shared_runtime
+
+    def obj_dir(name, flag="-DVM_TRACE=0"):
+        obj = tmp_path / name
+        obj.mkdir()
+        (obj / "Vtop_classes.mk").write_text(
+            "VM_GLOBAL_FAST += \\\n  verilated \\\n  verilated_threads \\\n\n"
+            "VM_GLOBAL_SLOW += \\\n\n")
+        make = [sys.executable, "-c", f"print('g++ {flag} -c -o verilated.o verilated.cpp')"]
+        return obj, make
+
+    root = tmp_path / "runtime"
+    first, make = obj_dir("first")
+    keep = _shared_runtime(first, make, root)
+    assert not root.exists()                               # nothing cached: compile
+    for name in ("verilated.o", "verilated_threads.o"):
+        (first / name).write_bytes(name.encode())
+    keep()
+    second, make = obj_dir("second")
+    _shared_runtime(second, make, root)()                  # cached: copied in, nothing to keep
+    assert (second / "verilated_threads.o").read_bytes() == b"verilated_threads.o"
+    assert len(list(root.iterdir())) == 1
+    traced, make = obj_dir("traced", "-DVM_TRACE=1")       # other commands: compiled again
+    _shared_runtime(traced, make, root)
+    assert not (traced / "verilated.o").exists()
+
+
 def test_verilog_command_writes_the_documented_ports(tmp_path):
     out = tmp_path / "core.v"
     proc = trinocular("verilog", "-o", out, "--width", "32", "--height", "24",

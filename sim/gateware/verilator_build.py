@@ -11,6 +11,7 @@ exact commands that compile it.
 
 import hashlib
 import os
+import re
 import shlex
 import shutil
 import subprocess
@@ -109,7 +110,8 @@ def _logged(logs, args, **options):
 def _shared_runtime(obj, make, root):
     """Put the cached objects of Verilator's runtime into ``obj`` (newer than everything, so
     that ``make`` keeps them) if ``root`` has them for exactly the commands that compile them
-    here; returns the step that caches them after the build, if it had to compile them."""
+    here, the compiler and the sources' text; returns the step that caches them after the
+    build, if it had to compile them."""
     classes = next(obj.glob("V*_classes.mk")).read_text()
     names = [f"{name}.o" for group in ("VM_GLOBAL_FAST", "VM_GLOBAL_SLOW")
              for name in _make_list(classes, group)]
@@ -118,7 +120,11 @@ def _shared_runtime(obj, make, root):
     compiler = subprocess.run(["g++", "--version"], capture_output=True, text=True)
     if commands.returncode != 0 or not names:
         return lambda: None
-    key = hashlib.sha256((commands.stdout + compiler.stdout).encode()).hexdigest()[:16]
+    digest = hashlib.sha256((commands.stdout + compiler.stdout).encode())
+    for source in sorted(set(re.findall(r"\S+\.cpp\b", commands.stdout))):   # and their text
+        for path in (Path(source), Path(source).with_name("verilated_config.h")):
+            digest.update(path.read_bytes() if path.is_file() else b"")
+    key = digest.hexdigest()[:16]
     cached = root / key
     if all((cached / name).exists() for name in names):
         for name in names:
