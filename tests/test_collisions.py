@@ -94,6 +94,7 @@ def test_frames_with_gaps_and_back_pressure(poisoned, small_images):
         assert_frame_equals_model(SMALL, frame, triplet)
 
 
+# (Sequences of overlapping frames: the P = 1 case quick, the others in the long tier.)
 @pytest.mark.parametrize("config", [SMALL.replace(overlap_frames=True),
                                     pytest.param(SMALL.replace(parallel_disparities=2,
                                                                overlap_frames=True),

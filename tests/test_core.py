@@ -121,6 +121,7 @@ def test_overlapping_frames_take_every_frame_of_free_running_cameras():
     assert len(plain) < len(frames)
 
 
+# (Sequences of overlapping frames: the first case in the long tier, the second quick.)
 @pytest.mark.parametrize("config", [
     # H / lanes = 3: a frame's first row group waits for the result bank of the last one's
     # last group (bank g mod 2 in every frame).
@@ -181,6 +182,7 @@ def test_cycles_per_frame(three_frames):
         assert 0 < frame["cycles"] - frame["map_cycles"] <= core.post_filter.max_cycles_to_done
 
 
+# (The 64 x 32 frame in the long tier; test_matcher.py has the matcher's cycles at 64 x 32.)
 @pytest.mark.parametrize("config", [pytest.param(WIDE, marks=pytest.mark.slow),
                                     SMALL.replace(lanes=4, parallel_disparities=2)],
                          ids=["64x32", "32x24-l4-p2"])

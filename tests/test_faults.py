@@ -27,6 +27,9 @@ STREAMING = SMALL.replace(matcher="streaming")
 PIXELS = SMALL.width * SMALL.height
 
 
+# Each case is ten seconds of simulating seven frame slots: one case of each fault runs in the
+# quick tier (the paper matcher's), the others (other cut positions, a reset mid-frame, cameras
+# within the skew, overlap with back-pressure, the streaming matcher's) in the long one.
 @pytest.fixture(params=[SMALL, pytest.param(STREAMING, marks=pytest.mark.slow)],
                 ids=["paper-matcher", "streaming-matcher"])
 def config(request):

@@ -205,6 +205,7 @@ def test_the_core_with_it_equals_the_model(small_images):
     assert frames[0]["map_cycles"] == core.map_cycles_per_frame
 
 
+# (The 64 x 32 sequence in the long tier.)
 @pytest.mark.parametrize("config", [STREAMING, pytest.param(STREAMING.replace(
     width=64, height=32, max_disparity=12, half_disparities=False, histogram_threshold=8,
     min_object_height_m=0.3, camera_height_m=0.4), marks=pytest.mark.slow)],
@@ -293,6 +294,7 @@ SUPPORT_CONFIGS = [c.replace(matcher="streaming", pixel_rule="support") for c in
     SMALL_PAPER.replace(max_disparity=1, min_disparity=0))]
 
 
+# (The 64 x 32 frame in the long tier.)
 @pytest.mark.parametrize("config", [
     pytest.param(c, marks=pytest.mark.slow) if c.width > SMALL.width else c
     for c in SUPPORT_CONFIGS], ids=["32x24-half", "32x24-paper", "64x32-half", "dmax0", "dmax1"])

@@ -91,6 +91,7 @@ def test_params_are_checked(bad):
         TrackerParams(**bad)
 
 
+# (A rendered 256 x 256 sequence each: the paper preset's in the long tier.)
 @pytest.mark.parametrize("preset", [pytest.param("paper", marks=pytest.mark.slow), "half"])
 def test_approach_speed_and_ttc_converge(preset):
     # With the half preset the results come in pixels, x.5 among them, tracked by the same
