@@ -4,10 +4,10 @@ the words written out statement by statement, and one that finds Verilator's run
 in the cache; same config, same run.
 
 The Verilog of a core (``verilated.Probe``) is exported once, timed, and its memories counted;
-then each form is built (export included): ``words`` and ``files`` into a new, empty cache
-folder (``verilated.MEMORY_FILES`` off and on), ``files, runtime cached`` again into the cache
-the ``files`` build left, its build removed but the runtime's objects kept (the forms
-interleaved, so machine load affects them alike). Each build runs one road-scene triplet:
+then each form is built (export included) into a new cache folder: ``words`` and ``files``
+into an empty one (``verilated.MEMORY_FILES`` off and on), ``files, runtime cached`` into one
+where the same build was made first, untimed, and removed with the runtime's objects kept
+(the forms interleaved, so machine load affects them alike). Each build runs one road-scene triplet:
 every map and the post filter's output must equal the numpy model's. Medians of the repeats
 and their ratios to the first form are printed.
 

@@ -84,7 +84,7 @@ def small_images():
 
 
 def pytest_report_header(config):
-    """Which tier this run is, and how to run the other (README, "Tests")."""
+    """Which tier this run is, and how to run the other (docs/testing.md)."""
     if config.option.markexpr == "not slow and not formal":
         return ('the quick tier (plain pytest); the long tier, bitstreams, syntheses, proofs, '
                 'full frames and sweeps: pytest -m "slow or formal"')

@@ -213,7 +213,7 @@ def test_memory_files_leave_a_memory_with_missing_words_as_it_is():
     assert _with_words(converted, files) == gap
 
 
-def test_small_build_reads_its_memories_from_files(small_images):
+def test_small_build_reads_its_memories_from_files():
     # The small frames' build (shared with the tests that compare it with the model) has its
     # PROMs as files beside the binary and no word-by-word initial block left in its Verilog.
     binary, _ = verilated.build(SMALL, quiet=True)
